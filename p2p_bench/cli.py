@@ -1,0 +1,59 @@
+"""``p2p-bench``: benchmarks (and, as they land, training, evaluation and result tables)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from p2p_bench.render_bench import RenderBenchConfig, format_timings, run_render_bench
+from p2p_data.cli.common import run
+
+PROG = "p2p-bench"
+
+
+def _resolution(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        msg = f"resolution must look like 160x120, got {text!r}"
+        raise argparse.ArgumentTypeError(msg) from None
+    return w, h
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description="pick2place benchmarks.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    r = sub.add_parser("render", help="time capture rendering per renderer and resolution",
+                       description="Time rendering one primitives scene from N views at each "
+                                   "resolution with each renderer; prints ms per view and the "
+                                   "ratio to TinyRenderer at 160x120, measured in one run.",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    d = RenderBenchConfig()
+    r.add_argument("--resolutions", type=_resolution, nargs="+",
+                   default=list(d.resolutions), metavar="WxH", help="resolutions to time")
+    r.add_argument("--views", type=int, default=d.views, help="views per capture")
+    r.add_argument("--renderers", nargs="+", choices=("tiny", "egl"), default=list(d.renderers),
+                   help="renderers to time (one that cannot load is reported, not timed)")
+    r.add_argument("--repeats", type=int, default=d.repeats,
+                   help="captures per setting; the fastest counts")
+    return p
+
+
+def _handle(args: argparse.Namespace) -> int:
+    if args.command == "render":
+        cfg = RenderBenchConfig(resolutions=tuple(args.resolutions), views=args.views,
+                                renderers=tuple(args.renderers), repeats=args.repeats)
+        rows, notes = run_render_bench(cfg)
+        print(format_timings(rows))
+        for note in notes:
+            print(note)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run(PROG, build_parser(), _handle, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

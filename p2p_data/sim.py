@@ -1,0 +1,318 @@
+"""The simulator layer: one pybullet world owned by one ``SimEnv``.
+
+A ``SimEnv`` owns its own ``BulletClient`` (never pybullet's module-level default client), so
+several environments live side by side in one process. It adds primitive and mesh bodies,
+steps and settles the physics, and renders RGB, metric depth and segmentation from any
+:class:`p2p_data.camera.Camera`. Frames and units are those of :mod:`p2p_data.geometry`.
+
+Renderers: ``"tiny"`` is pybullet's CPU TinyRenderer; ``"egl"`` is its EGL (OpenGL) plugin,
+fast on a GPU. ``"auto"`` picks ``"egl"`` only when a GPU device node is present
+(``/dev/nvidia*`` or ``/dev/dri/renderD*``) and the plugin loads, otherwise ``"tiny"``: without
+a GPU, EGL falls back to Mesa's software llvmpipe, which is no faster. The two renderers do not
+give identical pixels, so the renderer used is recorded with every capture.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import glob
+import os
+import pkgutil
+import sys
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from p2p_data.camera import (
+    GL_PIXEL_CENTRE,
+    Camera,
+    depth_buffer_to_metric,
+    gl_projection_matrix,
+    gl_view_matrix,
+)
+from p2p_data.errors import ConfigError
+from p2p_data.geometry import make_transform, matrix_to_pose, pose_to_matrix
+
+RendererName = Literal["auto", "tiny", "egl"]
+
+# Where each renderer samples inside a pixel (see p2p_data.camera.gl_projection_matrix).
+_SAMPLE_OFFSET = {"tiny": (0.0, 0.0), "egl": GL_PIXEL_CENTRE}
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Physics and rendering settings of a :class:`SimEnv`."""
+
+    timestep: float = 1.0 / 240.0
+    """Physics step (s)."""
+    gravity: float = -9.81
+    """Gravity along world z (m/s^2)."""
+    solver_iterations: int = 50
+    """Constraint solver iterations per step."""
+    renderer: RendererName = "auto"
+    """``"tiny"`` (CPU), ``"egl"`` (OpenGL plugin) or ``"auto"`` (EGL only with a GPU)."""
+    rolling_friction: float = 0.002
+    """Rolling friction of every body (m): without it spheres and cylinders roll forever."""
+    spinning_friction: float = 0.002
+    """Torsional friction of every body (m)."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.timestep <= 0.05:
+            raise ConfigError(f"timestep must be in (0, 0.05] s, got {self.timestep}")
+        if self.solver_iterations < 1:
+            raise ConfigError(f"solver_iterations must be >= 1, got {self.solver_iterations}")
+        if self.rolling_friction < 0 or self.spinning_friction < 0:
+            raise ConfigError("rolling_friction and spinning_friction must be >= 0")
+        if self.renderer not in ("auto", "tiny", "egl"):
+            raise ConfigError(f"renderer must be 'auto', 'tiny' or 'egl', got {self.renderer!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class Frame:
+    """One rendered view.
+
+    ``rgb`` (H, W, 3) uint8; ``depth`` (H, W) float32 metric z-depth in metres, 0 where no
+    surface; ``seg`` (H, W) int32 pybullet body id, -1 for background; ``camera`` the view.
+    """
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    seg: np.ndarray
+    camera: Camera
+
+
+@contextlib.contextmanager
+def _quiet_c_output() -> Iterator[None]:
+    """Silence C-level stdout and stderr: pybullet prints banners on import, connect and
+    plugin load. Used around those calls only."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = []
+    try:
+        for fd in (1, 2):
+            saved.append((fd, os.dup(fd)))
+    except OSError:
+        for _, copy in saved:
+            os.close(copy)
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            for fd, _ in saved:
+                os.dup2(null.fileno(), fd)
+            yield
+            _LIBC.fflush(None)
+    finally:
+        for fd, copy in saved:
+            os.dup2(copy, fd)
+            os.close(copy)
+
+
+_LIBC = ctypes.CDLL(None)
+with _quiet_c_output():
+    import pybullet
+    from pybullet_utils.bullet_client import BulletClient
+
+
+def _gpu_present() -> bool:
+    return bool(glob.glob("/dev/nvidia[0-9]*") or glob.glob("/dev/dri/renderD*"))
+
+
+class SimEnv:
+    """One pybullet world: bodies, physics stepping, and rendering. Use as a context manager."""
+
+    def __init__(self, config: SimConfig | None = None) -> None:
+        self.config = config or SimConfig()
+        with _quiet_c_output():
+            self.client = BulletClient(connection_mode=pybullet.DIRECT)
+        c = self.client
+        c.resetSimulation()
+        c.setPhysicsEngineParameter(fixedTimeStep=self.config.timestep,
+                                    numSolverIterations=self.config.solver_iterations,
+                                    deterministicOverlappingPairs=1)
+        c.setGravity(0.0, 0.0, self.config.gravity)
+        self.renderer: Literal["tiny", "egl"] = self._setup_renderer(self.config.renderer)
+
+    def _setup_renderer(self, wanted: RendererName) -> Literal["tiny", "egl"]:
+        if wanted == "tiny" or (wanted == "auto" and not _gpu_present()):
+            return "tiny"
+        loader = pkgutil.get_loader("eglRenderer")
+        plugin = -1
+        if loader is not None:
+            with _quiet_c_output():
+                plugin = self.client.loadPlugin(loader.get_filename(), "_eglRendererPlugin")
+        if plugin >= 0:
+            return "egl"
+        if wanted == "egl":
+            raise RuntimeError("renderer='egl' asked for, but pybullet's EGL plugin did not load "
+                               "(no EGL driver?); use renderer='tiny' or 'auto'")
+        return "tiny"
+
+    # ----------------------------------------------------------------- lifetime
+    def close(self) -> None:
+        """Disconnect the client; the env is unusable afterwards."""
+        if getattr(self, "client", None) is not None:
+            with contextlib.suppress(pybullet.error):
+                self.client.disconnect()
+            self.client = None  # type: ignore[assignment]
+
+    def __enter__(self) -> SimEnv:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ----------------------------------------------------------------- bodies
+    def _add_body(self, collision: int, visual: int, mass: float, T_world_body: np.ndarray | None,
+                  friction: float) -> int:
+        pos, quat = matrix_to_pose(make_transform() if T_world_body is None else T_world_body)
+        body = self.client.createMultiBody(baseMass=mass, baseCollisionShapeIndex=collision,
+                                           baseVisualShapeIndex=visual, basePosition=pos.tolist(),
+                                           baseOrientation=quat.tolist())
+        self.client.changeDynamics(body, -1, lateralFriction=friction,
+                                   rollingFriction=self.config.rolling_friction,
+                                   spinningFriction=self.config.spinning_friction)
+        return body
+
+    def add_box(self, half_extents: Sequence[float], T_world_body: np.ndarray | None = None,
+                mass: float = 0.0, rgba: Sequence[float] = (0.7, 0.7, 0.7, 1.0),
+                friction: float = 0.5) -> int:
+        """A box with the given half extents (m); mass 0 makes it static. Returns its body id."""
+        he = [float(h) for h in half_extents]
+        if len(he) != 3 or min(he) <= 0:
+            raise ValueError(f"box half extents must be 3 positive lengths, got {half_extents}")
+        c = self.client
+        col = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=he)
+        vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=he, rgbaColor=list(rgba))
+        return self._add_body(col, vis, mass, T_world_body, friction)
+
+    def add_cylinder(self, radius: float, height: float, T_world_body: np.ndarray | None = None,
+                     mass: float = 0.0, rgba: Sequence[float] = (0.7, 0.7, 0.7, 1.0),
+                     friction: float = 0.5) -> int:
+        """A cylinder along its local z, centred on its origin (m). Returns its body id."""
+        if radius <= 0 or height <= 0:
+            raise ValueError(f"cylinder needs radius > 0 and height > 0, got {radius}, {height}")
+        c = self.client
+        col = c.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=height)
+        vis = c.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=height,
+                                  rgbaColor=list(rgba))
+        return self._add_body(col, vis, mass, T_world_body, friction)
+
+    def add_sphere(self, radius: float, T_world_body: np.ndarray | None = None, mass: float = 0.0,
+                   rgba: Sequence[float] = (0.7, 0.7, 0.7, 1.0), friction: float = 0.5) -> int:
+        """A sphere of the given radius (m). Returns its body id."""
+        if radius <= 0:
+            raise ValueError(f"sphere needs radius > 0, got {radius}")
+        c = self.client
+        col = c.createCollisionShape(pybullet.GEOM_SPHERE, radius=radius)
+        vis = c.createVisualShape(pybullet.GEOM_SPHERE, radius=radius, rgbaColor=list(rgba))
+        return self._add_body(col, vis, mass, T_world_body, friction)
+
+    def add_mesh(self, visual_path: str, collision_paths: Sequence[str],
+                 T_world_body: np.ndarray | None = None, mass: float = 0.0,
+                 rgba: Sequence[float] = (0.7, 0.7, 0.7, 1.0), friction: float = 0.5) -> int:
+        """A body whose visual is one mesh file and whose collision is convex part files.
+
+        With ``mass == 0`` and a single collision file, the collision mesh is used as a static
+        concave triangle mesh. Mesh vertices are in the body frame, in metres.
+        """
+        c = self.client
+        if not collision_paths:
+            raise ValueError("add_mesh needs at least one collision mesh file")
+        for path in (visual_path, *collision_paths):
+            if not os.path.isfile(path):
+                raise FileNotFoundError(f"mesh file not found: {path}")
+        if mass == 0.0 and len(collision_paths) == 1:
+            col = c.createCollisionShape(pybullet.GEOM_MESH, fileName=collision_paths[0],
+                                         flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH)
+        else:
+            n = len(collision_paths)
+            col = c.createCollisionShapeArray([pybullet.GEOM_MESH] * n,
+                                              fileNames=list(collision_paths))
+        vis = c.createVisualShape(pybullet.GEOM_MESH, fileName=visual_path, rgbaColor=list(rgba))
+        if col < 0 or vis < 0:
+            raise ValueError(f"pybullet could not load the mesh {visual_path}")
+        return self._add_body(col, vis, mass, T_world_body, friction)
+
+    def add_plane(self, z: float = 0.0, half_size: float = 5.0,
+                  rgba: Sequence[float] = (0.9, 0.9, 0.9, 1.0)) -> int:
+        """A static floor slab whose top face is at height ``z`` (m)."""
+        thickness = 0.05
+        return self.add_box((half_size, half_size, thickness),
+                            make_transform(translation=(0.0, 0.0, z - thickness)), rgba=rgba)
+
+    def remove(self, body: int) -> None:
+        """Remove a body from the world."""
+        self.client.removeBody(body)
+
+    def bodies(self) -> list[int]:
+        """Ids of all bodies in the world, in creation order."""
+        c = self.client
+        return [c.getBodyUniqueId(i) for i in range(c.getNumBodies())]
+
+    # ----------------------------------------------------------------- state
+    def pose(self, body: int) -> np.ndarray:
+        """``T_world_body`` (4x4) of a body's base."""
+        pos, quat = self.client.getBasePositionAndOrientation(body)
+        return pose_to_matrix(pos, quat)
+
+    def set_pose(self, body: int, T_world_body: np.ndarray) -> None:
+        """Teleport a body (its velocity is zeroed)."""
+        pos, quat = matrix_to_pose(T_world_body)
+        self.client.resetBasePositionAndOrientation(body, pos.tolist(), quat.tolist())
+        self.client.resetBaseVelocity(body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+
+    def velocity(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        """Linear (m/s) and angular (rad/s) velocity of a body's base."""
+        lin, ang = self.client.getBaseVelocity(body)
+        return np.asarray(lin), np.asarray(ang)
+
+    # ----------------------------------------------------------------- physics
+    def step(self, n: int = 1) -> None:
+        """Advance the physics by n steps of ``config.timestep``."""
+        for _ in range(n):
+            self.client.stepSimulation()
+
+    def settle(self, max_steps: int = 2400, lin_tol: float = 1e-3, ang_tol: float = 1e-2,
+               check_every: int = 24) -> int | None:
+        """Step until every dynamic body is at rest; returns the steps taken, None if never.
+
+        At rest: linear speed below ``lin_tol`` (m/s) and angular speed below ``ang_tol``
+        (rad/s) for every body with mass, checked every ``check_every`` steps.
+        """
+        c = self.client
+        dynamic = [b for b in self.bodies() if c.getDynamicsInfo(b, -1)[0] > 0]
+        steps = 0
+        while steps < max_steps:
+            self.step(check_every)
+            steps += check_every
+            if all(self._at_rest(b, lin_tol, ang_tol) for b in dynamic):
+                return steps
+        return None
+
+    def _at_rest(self, body: int, lin_tol: float, ang_tol: float) -> bool:
+        lin, ang = self.velocity(body)
+        return bool(np.linalg.norm(lin) < lin_tol and np.linalg.norm(ang) < ang_tol)
+
+    # ----------------------------------------------------------------- rendering
+    def render(self, camera: Camera) -> Frame:
+        """Render RGB, metric depth and body segmentation from ``camera``."""
+        intr = camera.intrinsics
+        renderer = (pybullet.ER_TINY_RENDERER if self.renderer == "tiny"
+                    else pybullet.ER_BULLET_HARDWARE_OPENGL)
+        _, _, rgba, buffer, seg = self.client.getCameraImage(
+            intr.width, intr.height,
+            viewMatrix=gl_view_matrix(camera.T_world_cam),
+            projectionMatrix=gl_projection_matrix(intr, camera.near, camera.far,
+                                                 _SAMPLE_OFFSET[self.renderer]),
+            renderer=renderer, shadow=0)
+        shape = (intr.height, intr.width)
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(*shape, 4)[..., :3].copy()
+        depth = depth_buffer_to_metric(np.asarray(buffer, dtype=np.float32).reshape(shape),
+                                       camera.near, camera.far)
+        seg = np.asarray(seg, dtype=np.int32).reshape(shape)
+        depth[seg < 0] = 0.0
+        return Frame(rgb=rgb, depth=depth, seg=seg, camera=camera)
