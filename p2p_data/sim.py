@@ -17,14 +17,17 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import glob
+import hashlib
 import os
 import pkgutil
 import sys
+import tempfile
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+import trimesh
 
 from p2p_data.camera import (
     GL_PIXEL_CENTRE,
@@ -135,6 +138,7 @@ class SimEnv:
                                     deterministicOverlappingPairs=1)
         c.setGravity(0.0, 0.0, self.config.gravity)
         self.renderer: Literal["tiny", "egl"] = self._setup_renderer(self.config.renderer)
+        self._scratch = tempfile.TemporaryDirectory(prefix="p2p-sim-")
 
     def _setup_renderer(self, wanted: RendererName) -> Literal["tiny", "egl"]:
         if wanted == "tiny" or (wanted == "auto" and not _gpu_present()):
@@ -158,6 +162,7 @@ class SimEnv:
             with contextlib.suppress(pybullet.error):
                 self.client.disconnect()
             self.client = None  # type: ignore[assignment]
+            self._scratch.cleanup()
 
     def __enter__(self) -> SimEnv:
         return self
@@ -195,21 +200,38 @@ class SimEnv:
         """A cylinder along its local z, centred on its origin (m). Returns its body id."""
         if radius <= 0 or height <= 0:
             raise ValueError(f"cylinder needs radius > 0 and height > 0, got {radius}, {height}")
-        c = self.client
-        col = c.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=height)
-        vis = c.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=height,
-                                  rgbaColor=list(rgba))
-        return self._add_body(col, vis, mass, T_world_body, friction)
+        col = self.client.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius,
+                                               height=height)
+        mesh = trimesh.creation.cylinder(radius=radius, height=height, sections=64)
+        return self._add_body(col, self._mesh_visual(mesh, rgba), mass, T_world_body, friction)
 
     def add_sphere(self, radius: float, T_world_body: np.ndarray | None = None, mass: float = 0.0,
                    rgba: Sequence[float] = (0.7, 0.7, 0.7, 1.0), friction: float = 0.5) -> int:
         """A sphere of the given radius (m). Returns its body id."""
         if radius <= 0:
             raise ValueError(f"sphere needs radius > 0, got {radius}")
-        c = self.client
-        col = c.createCollisionShape(pybullet.GEOM_SPHERE, radius=radius)
-        vis = c.createVisualShape(pybullet.GEOM_SPHERE, radius=radius, rgbaColor=list(rgba))
-        return self._add_body(col, vis, mass, T_world_body, friction)
+        col = self.client.createCollisionShape(pybullet.GEOM_SPHERE, radius=radius)
+        mesh = trimesh.creation.icosphere(subdivisions=4, radius=radius)
+        return self._add_body(col, self._mesh_visual(mesh, rgba), mass, T_world_body, friction)
+
+    def _mesh_visual(self, mesh: trimesh.Trimesh, rgba: Sequence[float]) -> int:
+        """A visual shape from an in-memory mesh (body frame, m).
+
+        pybullet's own sphere and cylinder visuals are coarse tessellations whose surface lies
+        up to 7 mm inside a 5 cm sphere, so rendered depth would disagree with the collision
+        shape; a 4-times subdivided icosphere (0.05 mm for r = 5 cm) or a 64-sided cylinder
+        (0.0012 r) stays within 0.1 mm.
+        The mesh goes through an OBJ file in this env's scratch folder: the EGL renderer
+        cannot draw meshes passed as vertex arrays.
+        """
+        text = trimesh.exchange.obj.export_obj(mesh, include_texture=False)
+        name = hashlib.sha256(text.encode()).hexdigest()[:16] + ".obj"
+        path = os.path.join(self._scratch.name, name)
+        if not os.path.exists(path):
+            with open(path, "w") as f:
+                f.write(text)
+        return self.client.createVisualShape(pybullet.GEOM_MESH, fileName=path,
+                                             rgbaColor=list(rgba))
 
     def add_mesh(self, visual_path: str, collision_paths: Sequence[str],
                  T_world_body: np.ndarray | None = None, mass: float = 0.0,
