@@ -44,6 +44,7 @@ Randomness
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -145,3 +146,33 @@ def sample_euler(rng: np.random.Generator, x: Sequence[Interval], y: Sequence[In
                  z: Sequence[Interval]) -> np.ndarray:
     """pybullet Euler angles ``(roll, pitch, yaw)``, each uniform over its union of intervals."""
     return np.array([sample_in_intervals(rng, axis) for axis in (x, y, z)])
+
+
+@dataclass(frozen=True, eq=False)
+class OrientedBox:
+    """A box of ``half_extents`` (m) whose centre and axes are the frame ``T_world_box``."""
+
+    T_world_box: np.ndarray
+    half_extents: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "T_world_box", np.asarray(self.T_world_box, dtype=float))
+        object.__setattr__(self, "half_extents", np.asarray(self.half_extents, dtype=float))
+        if self.T_world_box.shape != (4, 4) or self.half_extents.shape != (3,):
+            raise ValueError("OrientedBox needs a 4x4 pose and 3 half extents")
+        if np.any(self.half_extents <= 0):
+            raise ValueError(f"half extents must be positive, got {self.half_extents}")
+
+    def contains(self, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """``(N,)`` bool: which ``(N, 3)`` world points lie inside, shrunk by ``margin`` (m)."""
+        local = transform_points(invert_transform(self.T_world_box), np.atleast_2d(points))
+        return np.all(np.abs(local) <= self.half_extents - margin, axis=1)
+
+    def corners(self) -> np.ndarray:
+        """``(8, 3)`` world corners, in the order of the sign pattern of (x, y, z)."""
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        return transform_points(self.T_world_box, signs * self.half_extents)
+
+    def to_dict(self) -> dict[str, list]:
+        return {"T_world_box": self.T_world_box.tolist(),
+                "half_extents": self.half_extents.tolist()}

@@ -37,7 +37,7 @@ from p2p_data.camera import (
     gl_view_matrix,
 )
 from p2p_data.errors import ConfigError
-from p2p_data.geometry import make_transform, matrix_to_pose, pose_to_matrix
+from p2p_data.geometry import invert_transform, make_transform, matrix_to_pose, pose_to_matrix
 
 RendererName = Literal["auto", "tiny", "egl"]
 
@@ -139,6 +139,10 @@ class SimEnv:
         c.setGravity(0.0, 0.0, self.config.gravity)
         self.renderer: Literal["tiny", "egl"] = self._setup_renderer(self.config.renderer)
         self._scratch = tempfile.TemporaryDirectory(prefix="p2p-sim-")
+        # pybullet reports and resets a base's centre-of-mass frame, but takes shapes (and the
+        # creation pose) in the body frame; we keep each body's offset and always speak of the
+        # body frame.
+        self._T_body_com: dict[int, np.ndarray] = {}
 
     def _setup_renderer(self, wanted: RendererName) -> Literal["tiny", "egl"]:
         if wanted == "tiny" or (wanted == "auto" and not _gpu_present()):
@@ -172,11 +176,14 @@ class SimEnv:
 
     # ----------------------------------------------------------------- bodies
     def _add_body(self, collision: int, visual: int, mass: float, T_world_body: np.ndarray | None,
-                  friction: float) -> int:
+                  friction: float, com: Sequence[float] = (0.0, 0.0, 0.0)) -> int:
         pos, quat = matrix_to_pose(make_transform() if T_world_body is None else T_world_body)
         body = self.client.createMultiBody(baseMass=mass, baseCollisionShapeIndex=collision,
                                            baseVisualShapeIndex=visual, basePosition=pos.tolist(),
-                                           baseOrientation=quat.tolist())
+                                           baseOrientation=quat.tolist(),
+                                           baseInertialFramePosition=[float(v) for v in com])
+        if any(com):
+            self._T_body_com[body] = make_transform(translation=com)
         self.client.changeDynamics(body, -1, lateralFriction=friction,
                                    rollingFriction=self.config.rolling_friction,
                                    spinningFriction=self.config.spinning_friction)
@@ -193,6 +200,36 @@ class SimEnv:
         col = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=he)
         vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=he, rgbaColor=list(rgba))
         return self._add_body(col, vis, mass, T_world_body, friction)
+
+    def add_boxes(self, boxes: Sequence[tuple[Sequence[float], np.ndarray]],
+                  T_world_body: np.ndarray | None = None, mass: float = 0.0,
+                  rgba: Sequence[float] = (0.7, 0.7, 0.7, 1.0), friction: float = 0.5,
+                  com: Sequence[float] = (0.0, 0.0, 0.0)) -> int:
+        """One body made of several boxes: ``[(half_extents, T_body_box), ...]`` (m).
+
+        Collision and visual use the exact boxes; the body has one id (one segmentation label).
+        ``com`` is the centre of mass in the body frame (m); pybullet computes the inertia.
+        """
+        if not boxes:
+            raise ValueError("add_boxes needs at least one box")
+        halves, positions, orientations = [], [], []
+        for half, T in boxes:
+            he = [float(h) for h in half]
+            if len(he) != 3 or min(he) <= 0:
+                raise ValueError(f"box half extents must be 3 positive lengths, got {half}")
+            pos, quat = matrix_to_pose(T)
+            halves.append(he)
+            positions.append(pos.tolist())
+            orientations.append(quat.tolist())
+        n, c = len(boxes), self.client
+        col = c.createCollisionShapeArray([pybullet.GEOM_BOX] * n, halfExtents=halves,
+                                          collisionFramePositions=positions,
+                                          collisionFrameOrientations=orientations)
+        vis = c.createVisualShapeArray([pybullet.GEOM_BOX] * n, halfExtents=halves,
+                                       visualFramePositions=positions,
+                                       visualFrameOrientations=orientations,
+                                       rgbaColors=[list(rgba)] * n)
+        return self._add_body(col, vis, mass, T_world_body, friction, com)
 
     def add_cylinder(self, radius: float, height: float, T_world_body: np.ndarray | None = None,
                      mass: float = 0.0, rgba: Sequence[float] = (0.7, 0.7, 0.7, 1.0),
@@ -269,6 +306,7 @@ class SimEnv:
     def remove(self, body: int) -> None:
         """Remove a body from the world."""
         self.client.removeBody(body)
+        self._T_body_com.pop(body, None)
 
     def bodies(self) -> list[int]:
         """Ids of all bodies in the world, in creation order."""
@@ -277,13 +315,19 @@ class SimEnv:
 
     # ----------------------------------------------------------------- state
     def pose(self, body: int) -> np.ndarray:
-        """``T_world_body`` (4x4) of a body's base."""
+        """``T_world_body`` (4x4): the pose of the frame the body's shapes were given in."""
         pos, quat = self.client.getBasePositionAndOrientation(body)
-        return pose_to_matrix(pos, quat)
+        T_world_com = pose_to_matrix(pos, quat)
+        if body in self._T_body_com:
+            return T_world_com @ invert_transform(self._T_body_com[body])
+        return T_world_com
 
     def set_pose(self, body: int, T_world_body: np.ndarray) -> None:
-        """Teleport a body (its velocity is zeroed)."""
-        pos, quat = matrix_to_pose(T_world_body)
+        """Teleport a body to ``T_world_body`` (its velocity is zeroed)."""
+        T = np.asarray(T_world_body, dtype=float)
+        if body in self._T_body_com:
+            T = T @ self._T_body_com[body]
+        pos, quat = matrix_to_pose(T)
         self.client.resetBasePositionAndOrientation(body, pos.tolist(), quat.tolist())
         self.client.resetBaseVelocity(body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
 
