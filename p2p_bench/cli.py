@@ -6,6 +6,12 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from p2p_bench.assets_bench import (
+    FAMILIES,
+    AssetBenchConfig,
+    format_asset_timings,
+    run_asset_bench,
+)
 from p2p_bench.render_bench import RenderBenchConfig, format_timings, run_render_bench
 from p2p_data.cli.common import run
 
@@ -37,6 +43,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="renderers to time (one that cannot load is reported, not timed)")
     r.add_argument("--repeats", type=int, default=d.repeats,
                    help="captures per setting; the fastest counts")
+    a = sub.add_parser("assets", help="time making and convex-decomposing objects per family",
+                       description="Make N objects of each family through the mesh pipeline, "
+                                   "decompose each with coacd into a fresh cache, then read "
+                                   "them back from the cache; prints seconds per object.",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    a.add_argument("--n", type=int, default=AssetBenchConfig().n, help="objects per family")
+    a.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES),
+                   help="object families to time")
     return p
 
 
@@ -48,6 +62,9 @@ def _handle(args: argparse.Namespace) -> int:
         print(format_timings(rows))
         for note in notes:
             print(note)
+    elif args.command == "assets":
+        cfg = AssetBenchConfig(n=args.n, families=tuple(args.families))
+        print(format_asset_timings(run_asset_bench(cfg)))
     return 0
 
 

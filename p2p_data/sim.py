@@ -296,6 +296,25 @@ class SimEnv:
             raise ValueError(f"pybullet could not load the mesh {visual_path}")
         return self._add_body(col, vis, mass, T_world_body, friction)
 
+    def load_urdf(self, path: str | os.PathLike, T_world_body: np.ndarray | None = None,
+                  fixed: bool = False, friction: float = 0.5) -> int:
+        """Load a URDF (its inertial values used as written); returns its body id."""
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"URDF not found: {path}")
+        pos, quat = matrix_to_pose(make_transform() if T_world_body is None else T_world_body)
+        c = self.client
+        with _quiet_c_output():
+            body = c.loadURDF(str(path), pos.tolist(), quat.tolist(), useFixedBase=fixed,
+                              flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        info = c.getDynamicsInfo(body, -1)
+        T_body_com = pose_to_matrix(info[3], info[4])
+        if not np.allclose(T_body_com, np.eye(4)):
+            self._T_body_com[body] = T_body_com
+        c.changeDynamics(body, -1, lateralFriction=friction,
+                         rollingFriction=self.config.rolling_friction,
+                         spinningFriction=self.config.spinning_friction)
+        return body
+
     def add_plane(self, z: float = 0.0, half_size: float = 5.0,
                   rgba: Sequence[float] = (0.9, 0.9, 0.9, 1.0)) -> int:
         """A static floor slab whose top face is at height ``z`` (m)."""

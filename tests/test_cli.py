@@ -114,3 +114,14 @@ def test_render_benchmark_smoke(capsys):
     lines = out.strip().splitlines()
     assert lines[0].split()[:3] == ["renderer", "resolution", "ms/view"]
     assert any("160x120" in line and line.split()[3] == "1.00" for line in lines[1:])
+
+
+def test_asset_benchmark_smoke():
+    from p2p_bench.assets_bench import AssetBenchConfig, format_asset_timings, run_asset_bench
+    from p2p_data.meshes import DecompositionConfig
+
+    cfg = AssetBenchConfig(n=1, families=("ycb-like",), decomposition=DecompositionConfig(
+        max_convex_hull=2, preprocess_resolution=20))
+    rows = run_asset_bench(cfg)
+    assert rows[0].n == 1 and rows[0].parts >= 1 and rows[0].decompose_s > 0
+    assert format_asset_timings(rows).splitlines()[1].startswith("ycb-like")
