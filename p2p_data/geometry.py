@@ -63,6 +63,15 @@ def make_transform(rotation: np.ndarray | None = None, translation: Sequence[flo
     return T
 
 
+def box_between(lo: Sequence[float], hi: Sequence[float]
+                ) -> tuple[tuple[float, float, float], np.ndarray]:
+    """The axis-aligned box spanning corners ``lo`` to ``hi`` (m): ``(half_extents, T)``."""
+    lo_a, hi_a = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    half = (hi_a - lo_a) / 2
+    return (float(half[0]), float(half[1]), float(half[2])), make_transform(
+        translation=(lo_a + hi_a) / 2)
+
+
 def invert_transform(T: np.ndarray) -> np.ndarray:
     """Inverse of a rigid transform (or a ``(..., 4, 4)`` stack), using R^T, not ``inv``."""
     T = np.asarray(T, dtype=float)

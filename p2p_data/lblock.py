@@ -21,7 +21,7 @@ import numpy as np
 import trimesh
 
 from p2p_data.config import require
-from p2p_data.geometry import make_transform
+from p2p_data.geometry import box_between, make_transform
 from p2p_data.sim import SimEnv
 
 ARM_LENGTH = 0.08
@@ -32,11 +32,6 @@ BLOCK_MASS = 0.1
 BLOCK_FRICTION = 0.3
 
 Box = tuple[tuple[float, float, float], np.ndarray]
-
-
-def _box(lo: tuple[float, float, float], hi: tuple[float, float, float]) -> Box:
-    lo_a, hi_a = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-    return tuple((hi_a - lo_a) / 2), make_transform(translation=(lo_a + hi_a) / 2)  # type: ignore
 
 
 def block_boxes() -> list[Box]:
@@ -91,14 +86,14 @@ def fixture_boxes(p: FixtureParams) -> list[Box]:
     e = ARM_OFFSET + ARM_LENGTH / 2 + p.clearance  # far end of each arm
     w, top, bottom = p.wall, p.wall_height, -p.floor
     return [
-        _box((-a - w, -a - w, bottom), (e + w, a + w, 0.0)),        # floor under the x arm
-        _box((-a - w, a + w, bottom), (a + w, e + w, 0.0)),         # floor under the y arm
-        _box((-a - w, -a - w, bottom), (e + w, -a, top)),            # outer wall along x
-        _box((-a - w, -a, bottom), (-a, e + w, top)),                # outer wall along y
-        _box((e, -a, bottom), (e + w, a + w, top)),                  # end of the x arm
-        _box((-a, e, bottom), (a + w, e + w, top)),                  # end of the y arm
-        _box((a, a, bottom), (e, a + w, top)),                       # inner wall of the x arm
-        _box((a, a + w, bottom), (a + w, e, top)),                   # inner wall of the y arm
+        box_between((-a - w, -a - w, bottom), (e + w, a + w, 0.0)),  # floor under the x arm
+        box_between((-a - w, a + w, bottom), (a + w, e + w, 0.0)),  # floor under the y arm
+        box_between((-a - w, -a - w, bottom), (e + w, -a, top)),  # outer wall along x
+        box_between((-a - w, -a, bottom), (-a, e + w, top)),  # outer wall along y
+        box_between((e, -a, bottom), (e + w, a + w, top)),  # end of the x arm
+        box_between((-a, e, bottom), (a + w, e + w, top)),  # end of the y arm
+        box_between((a, a, bottom), (e, a + w, top)),  # inner wall of the x arm
+        box_between((a, a + w, bottom), (a + w, e, top)),  # inner wall of the y arm
     ]
 
 

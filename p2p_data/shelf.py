@@ -32,7 +32,7 @@ import numpy as np
 import trimesh
 
 from p2p_data.config import require
-from p2p_data.geometry import OrientedBox, make_transform
+from p2p_data.geometry import OrientedBox, box_between, make_transform
 from p2p_data.sim import SimEnv
 
 Box = tuple[tuple[float, float, float], np.ndarray]  # half extents (m), T_shelf_box
@@ -97,26 +97,20 @@ def sample_shelf(rng: np.random.Generator) -> ShelfParams:
                        dividers=dividers)
 
 
-def _box(lo: tuple[float, float, float], hi: tuple[float, float, float]) -> Box:
-    lo_a, hi_a = np.asarray(lo), np.asarray(hi)
-    half = tuple(float(h) for h in (hi_a - lo_a) / 2)
-    return half, make_transform(translation=(lo_a + hi_a) / 2)  # type: ignore[return-value]
-
-
 def shelf_boxes(p: ShelfParams) -> list[Box]:
     """Every part as ``(half_extents, T_shelf_box)``, in the shelf frame."""
     xi, yb, d, t = p.inner_half_width, p.inner_back, p.depth / 2, p.board
-    boxes = [_box((-xi, -d, z - t), (xi, yb, z)) for z in p.level_tops]
-    boxes.append(_box((-xi, -d, p.roof_bottom), (xi, yb, p.height)))
+    boxes = [box_between((-xi, -d, z - t), (xi, yb, z)) for z in p.level_tops]
+    boxes.append(box_between((-xi, -d, p.roof_bottom), (xi, yb, p.height)))
     if p.side_walls:
-        boxes += [_box((-p.width / 2, -d, 0.0), (-xi, d, p.height)),
-                  _box((xi, -d, 0.0), (p.width / 2, d, p.height))]
+        boxes += [box_between((-p.width / 2, -d, 0.0), (-xi, d, p.height)),
+                  box_between((xi, -d, 0.0), (p.width / 2, d, p.height))]
     if p.back_wall:
-        boxes.append(_box((-xi, yb, 0.0), (xi, d, p.height)))
+        boxes.append(box_between((-xi, yb, 0.0), (xi, d, p.height)))
     uppers = [*p.level_tops[1:], p.roof_bottom]
     for floor, ceiling, count in zip(p.level_tops[:-1], uppers, p.dividers, strict=False):
         for x in np.linspace(-xi, xi, count + 2)[1:-1]:
-            boxes.append(_box((x - t / 2, -d, floor), (x + t / 2, yb, ceiling - t)))
+            boxes.append(box_between((x - t / 2, -d, floor), (x + t / 2, yb, ceiling - t)))
     return boxes
 
 
