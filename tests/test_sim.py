@@ -51,12 +51,18 @@ def box_env(request):
         yield env, body
 
 
-def test_box_unprojects_onto_its_surface_and_reprojects_to_its_pixels(box_env):
-    env, body = box_env
+def _box_views(env):
+    """The box scene rendered from every camera in EYES: ``(camera, frame)`` pairs."""
     intr = Intrinsics.from_fov(96, 72, 60.0)
     for eye, up in EYES:
         cam = Camera(intr, look_at(eye, [0.03, -0.02, 0.08], up))
-        frame = env.render(cam)
+        yield cam, env.render(cam)
+
+
+def test_box_unprojects_onto_its_surface_and_reprojects_to_its_pixels(box_env):
+    env, body = box_env
+    for cam, frame in _box_views(env):
+        intr = cam.intrinsics
         assert frame.rgb.shape == (72, 96, 3) and frame.rgb.dtype == np.uint8
         assert frame.depth.dtype == np.float32 and frame.seg.dtype == np.int32
         assert set(np.unique(frame.seg)) <= {-1, body}
@@ -71,10 +77,7 @@ def test_box_unprojects_onto_its_surface_and_reprojects_to_its_pixels(box_env):
 def test_rendered_mask_and_depth_match_analytic_ray_cast(box_env):
     """Pins the pixel convention: pixel (u, v) sees the ray through its centre."""
     env, body = box_env
-    intr = Intrinsics.from_fov(96, 72, 60.0)
-    for eye, up in EYES:
-        cam = Camera(intr, look_at(eye, [0.03, -0.02, 0.08], up))
-        frame = env.render(cam)
+    for cam, frame in _box_views(env):
         expected = ray_cast_box(cam)
         mask, hit = frame.seg == body, expected > 0
         assert (mask != hit).sum() <= 2, "mask differs from the analytic silhouette"
