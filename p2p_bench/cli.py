@@ -13,6 +13,7 @@ from p2p_bench.assets_bench import (
     run_asset_bench,
 )
 from p2p_bench.render_bench import RenderBenchConfig, format_timings, run_render_bench
+from p2p_bench.tasks_bench import TaskBenchConfig, format_task_timings, run_task_bench
 from p2p_data.cli.common import run
 
 PROG = "p2p-bench"
@@ -51,6 +52,16 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--n", type=int, default=AssetBenchConfig().n, help="objects per family")
     a.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES),
                    help="object families to time")
+    t = sub.add_parser("tasks", help="time per episode of each task: settling, rendering, "
+                                     "attempts",
+                       description="Build N test episodes of each task at the default capture "
+                                   "resolution and print seconds per episode spent settling "
+                                   "the scene, rendering captures and object view, and running "
+                                   "attempts (oracle for block insertion, explorer for shelf).",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    td = TaskBenchConfig()
+    t.add_argument("--episodes", type=int, default=td.episodes, help="episodes per task")
+    t.add_argument("--attempts", type=int, default=td.attempts, help="attempts per episode")
     return p
 
 
@@ -65,6 +76,9 @@ def _handle(args: argparse.Namespace) -> int:
     elif args.command == "assets":
         cfg = AssetBenchConfig(n=args.n, families=tuple(args.families))
         print(format_asset_timings(run_asset_bench(cfg)))
+    elif args.command == "tasks":
+        cfg = TaskBenchConfig(episodes=args.episodes, attempts=args.attempts)
+        print(format_task_timings(run_task_bench(cfg)))
     return 0
 
 

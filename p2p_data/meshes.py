@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import hashlib
 import os
+import types
 from dataclasses import dataclass
 from pathlib import Path
 
-import coacd
 import numpy as np
 import trimesh
 
@@ -113,7 +113,19 @@ def mesh_hash(mesh: trimesh.Trimesh, salt: str = "") -> str:
     return h.hexdigest()[:24]
 
 
+def load_coacd() -> types.ModuleType:
+    """Import coacd, loading open3d first: once coacd is loaded, ``import open3d`` fails
+    with ``ImportError: std::bad_cast`` (pybind11 type clash), the other order works."""
+    import open3d  # noqa: F401
+
+    # isort: split
+    import coacd
+
+    return coacd
+
+
 def _decompose(mesh: trimesh.Trimesh, cfg: DecompositionConfig) -> list[trimesh.Trimesh]:
+    coacd = load_coacd()
     coacd.set_log_level("error")
     parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), threshold=cfg.threshold,
                             max_convex_hull=cfg.max_convex_hull,

@@ -125,3 +125,13 @@ def test_asset_benchmark_smoke():
     rows = run_asset_bench(cfg)
     assert rows[0].n == 1 and rows[0].parts >= 1 and rows[0].decompose_s > 0
     assert format_asset_timings(rows).splitlines()[1].startswith("ycb-like")
+
+
+def test_bench_tasks_prints_the_phase_split(capsys, monkeypatch, tmp_path):
+    monkeypatch.setenv("P2P_CACHE_DIR", str(tmp_path))
+    assert bench_main(["tasks", "--episodes", "1", "--attempts", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "settle s" in out and "render s" in out and "attempts s" in out
+    lines = {line.split()[0]: line.split() for line in out.splitlines()[1:]}
+    assert set(lines) == {"shelf", "block-insertion"}
+    assert lines["block-insertion"][-1] == "1/1"  # the oracle's attempt succeeds
