@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from p2p_bench.assets_bench import (
     FAMILIES,
@@ -62,6 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
     td = TaskBenchConfig()
     t.add_argument("--episodes", type=int, default=td.episodes, help="episodes per task")
     t.add_argument("--attempts", type=int, default=td.attempts, help="attempts per episode")
+    t.add_argument("--sheets", type=Path, default=None,
+                   help="folder for a capture sheet (PNG) of each task's first timed episode")
     return p
 
 
@@ -77,7 +80,7 @@ def _handle(args: argparse.Namespace) -> int:
         cfg = AssetBenchConfig(n=args.n, families=tuple(args.families))
         print(format_asset_timings(run_asset_bench(cfg)))
     elif args.command == "tasks":
-        cfg = TaskBenchConfig(episodes=args.episodes, attempts=args.attempts)
+        cfg = TaskBenchConfig(episodes=args.episodes, attempts=args.attempts, sheets=args.sheets)
         print(format_task_timings(run_task_bench(cfg)))
     return 0
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -21,6 +22,7 @@ from p2p_data.config import require
 from p2p_data.explorer import ExplorerConfig, feasible_grasps, sample_attempt
 from p2p_data.insertion_task import BlockTaskConfig, oracle_attempt
 from p2p_data.object_library import ObjectLibrary
+from p2p_data.preview import save_capture_sheet
 from p2p_data.seeding import episode_seed
 from p2p_data.shelf_task import ShelfTaskConfig
 from p2p_data.sim import SimEnv
@@ -34,6 +36,8 @@ class TaskBenchConfig:
     episodes: int = 3
     attempts: int = 5
     seed: int = 0
+    sheets: Path | None = None
+    """Folder to write each task's first timed episode's capture sheet (PNG) into."""
 
     def __post_init__(self) -> None:
         require(self.episodes >= 1 and self.attempts >= 1, "episodes and attempts must be >= 1")
@@ -63,14 +67,17 @@ def _attempts(scene, n: int, rng: np.random.Generator) -> tuple[int, int]:
     return len(outcomes), sum(o.reward for o in outcomes)
 
 
-def _episode(cfg: TaskConfig, seed: int, n_attempts: int, lib: ObjectLibrary
-             ) -> tuple[float, float, float, int, int]:
+def _episode(cfg: TaskConfig, seed: int, n_attempts: int, lib: ObjectLibrary,
+             sheet: Path | None = None) -> tuple[float, float, float, int, int]:
     with SimEnv(cfg.sim) as env:
         t0 = time.perf_counter()
         scene = build_scene(env, cfg, seed, lib)
         t1 = time.perf_counter()
-        observe(scene)
+        obs = observe(scene)
         t2 = time.perf_counter()
+        if sheet is not None:
+            sheet.parent.mkdir(parents=True, exist_ok=True)
+            save_capture_sheet(obs.captures, sheet, title=f"{task_name(cfg)} seed {seed}")
         n, ok = _attempts(scene, n_attempts, np.random.default_rng(seed))
         t3 = time.perf_counter()
     return t1 - t0, t2 - t1, t3 - t2, n, ok
@@ -84,7 +91,10 @@ def run_task_bench(cfg: TaskBenchConfig) -> list[TaskTiming]:
         name = task_name(task_cfg)
         seeds = [episode_seed(cfg.seed, name, "test", i) for i in range(cfg.episodes + 1)]
         _episode(task_cfg, seeds[0], 1, lib)  # warm-up: object preparation, imports
-        runs = np.array([_episode(task_cfg, s, cfg.attempts, lib) for s in seeds[1:]])
+        sheets = [cfg.sheets / f"{name}-test-episode1.png" if cfg.sheets and i == 0 else None
+                  for i in range(cfg.episodes)]
+        runs = np.array([_episode(task_cfg, s, cfg.attempts, lib, sheet)
+                         for s, sheet in zip(seeds[1:], sheets, strict=True)])
         mean = runs.mean(axis=0)
         rows.append(TaskTiming(name, cfg.episodes, float(mean[0]), float(mean[1]),
                                float(mean[2]), int(runs[:, 3].sum()), int(runs[:, 4].sum())))
