@@ -26,7 +26,7 @@ from p2p_data.preview import save_capture_sheet
 from p2p_data.seeding import episode_seed
 from p2p_data.shelf_task import ShelfTaskConfig
 from p2p_data.sim import SimEnv
-from p2p_data.tasks import TaskConfig, build_scene, observe, run_attempt, task_name
+from p2p_data.tasks import Scene, TaskConfig, build_scene, observe, run_attempt, task_name
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,7 @@ class TaskTiming:
     successes: int
 
 
-def _attempts(scene, n: int, rng: np.random.Generator) -> tuple[int, int]:
+def _attempts(scene: Scene, n: int, rng: np.random.Generator) -> tuple[int, int]:
     if task_name(scene.config) == "block-insertion":
         outcomes = [run_attempt(scene, oracle_attempt(scene)) for _ in range(n)]
     else:

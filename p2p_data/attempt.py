@@ -141,9 +141,9 @@ def _line(T_end: np.ndarray, direction: np.ndarray, length: float, step: float
     return out
 
 
-def _contact(env: SimEnv, movers: tuple[int, ...], others: list[int], tol: float
-             ) -> tuple[int, int, float] | None:
-    """The first (mover, other, penetration m) deeper than ``tol``, or None."""
+def first_contact(env: SimEnv, movers: tuple[int, ...], others: list[int], tol: float
+                  ) -> tuple[int, int, float] | None:
+    """The first (mover, other, penetration m) deeper than ``tol`` (m), or None."""
     c = env.client
     for a in movers:
         for b in others:
@@ -165,13 +165,13 @@ class _Run:
 
     def gripper_contact(self, exclude_object: bool = False) -> tuple[int, int, float] | None:
         others = self.others if exclude_object else [*self.others, self.obj]
-        return _contact(self.env, self.gripper.bodies, others, self.cfg.contact_tol)
+        return first_contact(self.env, self.gripper.bodies, others, self.cfg.contact_tol)
 
     def carry(self, T_world_G: np.ndarray) -> tuple[int, int, float] | None:
         """Move gripper and held object rigidly; return a contact with the rest, if any."""
         self.gripper.move(T_world_G)
         self.env.set_pose(self.obj, T_world_G @ self.T_G_obj)
-        return _contact(self.env, (*self.gripper.bodies, self.obj), self.others,
+        return first_contact(self.env, (*self.gripper.bodies, self.obj), self.others,
                         self.cfg.contact_tol)
 
     def grasp(self) -> None:
@@ -198,6 +198,17 @@ class _Run:
     def restore_filters(self) -> None:
         for b in self.gripper.bodies:
             self.env.client.setCollisionFilterPair(b, self.obj, -1, -1, 1)
+
+
+def gripper_free(env: SimEnv, gripper: Gripper, T_world_G: np.ndarray, opening: float,
+                 ignore: tuple[int, ...], tol: float) -> bool:
+    """Whether the gripper at ``T_world_G`` with jaw ``opening`` (m) touches no body but those
+    in ``ignore`` deeper than ``tol`` (m); the gripper is parked afterwards."""
+    others = [b for b in env.bodies() if b not in (*gripper.bodies, *ignore)]
+    gripper.move(T_world_G, opening)
+    free = first_contact(env, gripper.bodies, others, tol) is None
+    gripper.park()
+    return free
 
 
 def path_positions(attempt: Attempt, cfg: AttemptConfig) -> np.ndarray:

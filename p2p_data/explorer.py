@@ -27,10 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from p2p_data.attempt import Attempt, Outcome
+from p2p_data.attempt import Attempt, Outcome, gripper_free
 from p2p_data.config import require
 from p2p_data.geometry import invert_transform, make_transform, transform_points
-from p2p_data.grasp_sampling import antipodal_grasps
+from p2p_data.grasp_sampling import antipodal_grasps, cone_directions
 from p2p_data.gripper import MAX_OPENING, insertion_rotation
 from p2p_data.shelf_task import ShelfScene
 from p2p_data.tasks import run_attempt
@@ -58,34 +58,17 @@ def feasible_grasps(scene: ShelfScene, rng: np.random.Generator, cfg: ExplorerCo
     scene.env.client.restoreState(scene.saved)
     T_obj = scene.env.pose(scene.target)
     mesh = scene.target_object.mesh.copy().apply_transform(T_obj)
-    env, g = scene.env, scene.gripper
-    tol = scene.config.attempt.contact_tol
-    out = []
-    for T in antipodal_grasps(mesh, rng, cfg.grasp_samples, friction=g.config.friction):
-        g.move(T, MAX_OPENING)
-        if not any(-min((p[8] for p in env.client.getClosestPoints(a, b, 0.0)), default=0) > tol
-                   for a in g.bodies for b in env.bodies() if b not in g.bodies):
-            out.append(T)
-    g.park()
-    return out
-
-
-def _cone_direction(rng: np.random.Generator, axis: np.ndarray, half_angle_deg: float
-                    ) -> np.ndarray:
-    cos_t = rng.uniform(np.cos(np.radians(half_angle_deg)), 1.0)
-    phi = rng.uniform(-np.pi, np.pi)
-    sin_t = np.sqrt(1 - cos_t ** 2)
-    e1 = np.cross(axis, [0.0, 0.0, 1.0])
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(axis, e1)
-    return cos_t * axis + sin_t * (np.cos(phi) * e1 + np.sin(phi) * e2)
+    g, tol = scene.gripper, scene.config.attempt.contact_tol
+    return [T for T in antipodal_grasps(mesh, rng, cfg.grasp_samples, friction=g.config.friction)
+            if gripper_free(scene.env, g, T, MAX_OPENING, (), tol)]
 
 
 def sample_attempt(scene: ShelfScene, grasps: list[np.ndarray], rng: np.random.Generator,
                    cfg: ExplorerConfig) -> Attempt | None:
     """One random attempt (module docstring); None if no placement fits under the roof."""
     T_pick = grasps[int(rng.integers(len(grasps)))]
-    a_insert = _cone_direction(rng, np.array([0.0, 1.0, 0.0]), cfg.max_insert_angle_deg)
+    a_insert = cone_directions(np.array([[0.0, 1.0, 0.0]]),
+                               np.radians(cfg.max_insert_angle_deg), rng)[0]
     a_insert[2] = -abs(a_insert[2])
     T_G_obj = invert_transform(T_pick) @ scene.T_world_target0
     R_obj = insertion_rotation(a_insert) @ T_G_obj[:3, :3]

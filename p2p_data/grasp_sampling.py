@@ -31,7 +31,7 @@ def _surface_points(mesh: trimesh.Trimesh, rng: np.random.Generator, n: int
     return points, mesh.face_normals[faces]
 
 
-def _cone_directions(axes: np.ndarray, half_angle: float, rng: np.random.Generator
+def cone_directions(axes: np.ndarray, half_angle: float, rng: np.random.Generator
                      ) -> np.ndarray:
     """(N, 3) unit vectors uniform in the cones of ``half_angle`` (rad) around ``axes``."""
     n = len(axes)
@@ -78,7 +78,7 @@ def antipodal_grasps(mesh: trimesh.Trimesh, rng: np.random.Generator, n_samples:
     """
     p, n = _surface_points(mesh, rng, n_samples)
     cone = float(np.arctan(friction))
-    hit, q, nq = _opposite(mesh, p, _cone_directions(-n, 0.9 * cone, rng))
+    hit, q, nq = _opposite(mesh, p, cone_directions(-n, 0.9 * cone, rng))
     axis = q - p
     width = np.linalg.norm(axis, axis=1)
     ok = hit & (width > 1e-4) & (width <= max_width)

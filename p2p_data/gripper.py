@@ -80,13 +80,19 @@ def insertion_rotation(a_insert: Sequence[float], up: Sequence[float] = (0.0, 0.
 class Gripper:
     """The gripper's three bodies in one env, and where they are."""
 
-    def __init__(self, env: SimEnv, config: GripperConfig | None = None) -> None:
+    def __init__(self, env: SimEnv, config: GripperConfig | None = None,
+                 bodies: tuple[int, int, int] | None = None) -> None:
+        """Add the gripper's bodies to ``env``, or take over ``bodies`` (palm, +y finger,
+        -y finger) already there, e.g. in a world rebuilt from a snapshot."""
         self.env = env
         self.config = config or GripperConfig()
-        grey = (0.25, 0.25, 0.28, 1.0)
-        self.palm = env.add_box(PALM_HALF, PARK, rgba=grey)
-        self.fingers = (env.add_box(FINGER_HALF, PARK, rgba=grey),
-                        env.add_box(FINGER_HALF, PARK, rgba=grey))
+        if bodies is None:
+            grey = (0.25, 0.25, 0.28, 1.0)
+            bodies = (env.add_box(PALM_HALF, PARK, rgba=grey),
+                      env.add_box(FINGER_HALF, PARK, rgba=grey),
+                      env.add_box(FINGER_HALF, PARK, rgba=grey))
+        self.palm = bodies[0]
+        self.fingers = (bodies[1], bodies[2])
         self.T_world_G = PARK.copy()
         self._inner = [MAX_OPENING / 2, MAX_OPENING / 2]  # inner faces' |y| of the +y, -y finger
 

@@ -41,7 +41,14 @@ from typing import Literal
 
 import numpy as np
 
-from p2p_data.attempt import Attempt, AttemptConfig, Execution, Outcome, pose_error
+from p2p_data.attempt import (
+    Attempt,
+    AttemptConfig,
+    Execution,
+    Outcome,
+    gripper_free,
+    pose_error,
+)
 from p2p_data.captures import CaptureConfig
 from p2p_data.config import require
 from p2p_data.geometry import (
@@ -62,7 +69,7 @@ from p2p_data.lblock import (
     seated_block_pose,
 )
 from p2p_data.object_view import ObjectViewConfig
-from p2p_data.sim import SimConfig, SimEnv
+from p2p_data.sim import SimConfig, SimEnv, Snapshot
 from p2p_data.state import BodyRecord, record
 from p2p_data.workspace import Workspace
 
@@ -112,6 +119,9 @@ class BlockScene:
     T_world_fixture: np.ndarray
     records: list[BodyRecord]
     saved: int
+    """In-memory state of the initial scene in ``env`` (for rendering and geometric checks)."""
+    snapshot: Snapshot
+    """The initial scene, rebuilt in a fresh world for every attempt (:mod:`p2p_data.sim`)."""
     workspace: Workspace = field(default_factory=Workspace)
 
     @property
@@ -129,8 +139,9 @@ class BlockScene:
                 "target_block_pose": self.T_world_seated.tolist(),
                 "distribution": self.config.distribution}
 
-    def evaluate(self, ex: Execution) -> Outcome:
-        return evaluate_block(self, ex)
+    def evaluate(self, ex: Execution, env: SimEnv) -> Outcome:
+        """Score an execution that ran in ``env`` (a rebuild of this scene)."""
+        return evaluate_block(self, ex, env)
 
 
 def sample_fixture_pose(rng: np.random.Generator, distribution: str, p: FixtureParams
@@ -164,7 +175,7 @@ def build_block_scene(env: SimEnv, cfg: BlockTaskConfig, seed: int) -> BlockScen
                record(env, block, "block", "l-block", bm.bounds),
                record(env, fixture, "fixture", "l-fixture", fm.bounds)]
     return BlockScene(env, cfg, seed, gripper, block, fixture, T_fix, records,
-                      env.client.saveState())
+                      env.client.saveState(), env.snapshot())
 
 
 def block_grasps() -> list[np.ndarray]:
@@ -181,17 +192,6 @@ def block_grasps() -> list[np.ndarray]:
     return out
 
 
-def _gripper_free(scene: BlockScene, T_world_G: np.ndarray, opening: float) -> bool:
-    g, env = scene.gripper, scene.env
-    g.move(T_world_G, opening)
-    others = [b for b in env.bodies() if b not in (*g.bodies, scene.block)]
-    tol = scene.config.attempt.contact_tol
-    free = all(-min((p[8] for p in env.client.getClosestPoints(a, b, 0.0)), default=0.0) <= tol
-               for a in g.bodies for b in others)
-    g.park()
-    return free
-
-
 def oracle_attempt(scene: BlockScene) -> Attempt:
     """The demonstrator's attempt from the ground-truth block and fixture poses (of the
     scene's initial state, which this restores)."""
@@ -206,17 +206,18 @@ def oracle_attempt(scene: BlockScene) -> Attempt:
         a_insert = T_place[:3, 2].copy()
         T_pre = T_place.copy()
         T_pre[:3, 3] -= backoff * a_insert
-        ok = all(_gripper_free(scene, T, 0.036) for T in (T_pick, T_place, T_pre))
+        ok = all(gripper_free(scene.env, scene.gripper, T, 0.036, (scene.block,),
+                              scene.config.attempt.contact_tol) for T in (T_pick, T_place, T_pre))
         candidates.append((not ok, -T_place[2, 0], Attempt(T_pick, a_insert, T_place)))
     candidates.sort(key=lambda c: (c[0], c[1]))
     return candidates[0][2]
 
 
-def evaluate_block(scene: BlockScene, ex: Execution) -> Outcome:
-    """Score an execution against the success conditions in the module docstring."""
+def evaluate_block(scene: BlockScene, ex: Execution, env: SimEnv) -> Outcome:
+    """Score an execution (run in ``env``) against the module docstring's success conditions."""
     if ex.failure:
         return Outcome.fail(ex.failure, detail=ex.detail)
-    T_final, T_goal = scene.env.pose(scene.block), scene.T_world_seated
+    T_final, T_goal = env.pose(scene.block), scene.T_world_seated
     pos_err, rot_err = pose_error(T_final, T_goal)
     yaw_err = abs((matrix_to_euler(T_final[:3, :3])[2] - matrix_to_euler(T_goal[:3, :3])[2]
                    + PI) % (2 * PI) - PI)

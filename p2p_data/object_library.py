@@ -94,5 +94,5 @@ class ObjectLibrary:
             friction: float = 0.5) -> int:
         """Add ``obj`` as a dynamic body at ``T_world_body``; returns its id."""
         body = env.load_urdf(obj.urdf, T_world_body, friction=friction)
-        env.client.changeVisualShape(body, -1, rgbaColor=list(rgba))
+        env.set_rgba(body, rgba)
         return body

@@ -62,7 +62,7 @@ from p2p_data.object_sets import SETS, object_names
 from p2p_data.object_view import ObjectViewConfig
 from p2p_data.seeding import split_of_seed
 from p2p_data.shelf import ShelfParams, add_shelf, sample_shelf, shelf_boxes, target_region
-from p2p_data.sim import SimConfig, SimEnv
+from p2p_data.sim import SimConfig, SimEnv, Snapshot
 from p2p_data.state import BodyRecord, record
 from p2p_data.workspace import Workspace
 
@@ -130,6 +130,9 @@ class ShelfScene:
     clutter: list[int]
     records: list[BodyRecord]
     saved: int
+    """In-memory state of the initial scene in ``env`` (for rendering and geometric checks)."""
+    snapshot: Snapshot
+    """The initial scene, rebuilt in a fresh world for every attempt (:mod:`p2p_data.sim`)."""
     resamples: int
 
     @property
@@ -152,8 +155,9 @@ class ShelfScene:
                 self.config.limited_workspace, "resamples": self.resamples,
                 "target_object": self.target_object.key}
 
-    def evaluate(self, ex: Execution) -> Outcome:
-        return evaluate_shelf(self, ex)
+    def evaluate(self, ex: Execution, env: SimEnv) -> Outcome:
+        """Score an execution that ran in ``env`` (a rebuild of this scene)."""
+        return evaluate_shelf(self, ex, env)
 
 
 def _colour(rng: np.random.Generator) -> tuple[float, float, float, float]:
@@ -271,7 +275,8 @@ def build_shelf_scene(env: SimEnv, cfg: ShelfTaskConfig, seed: int,
     target, target_obj, clutter = drawn
     records = _records(env, params, [floor, shelf, table], target, target_obj, clutter)
     return ShelfScene(env, cfg, seed, gripper, params, T_shelf, region, target, target_obj,
-                      [b for b, _ in clutter], records, env.client.saveState(), resamples)
+                      [b for b, _ in clutter], records, env.client.saveState(), env.snapshot(),
+                      resamples)
 
 
 def _records(env: SimEnv, params: ShelfParams, fixed: list[int], target: int,
@@ -293,9 +298,9 @@ def hull_points(obj: LibraryObject, T_world_body: np.ndarray) -> np.ndarray:
     return transform_points(T_world_body, obj.mesh.convex_hull.vertices)
 
 
-def evaluate_shelf(scene: ShelfScene, ex: Execution) -> Outcome:
-    """Score an execution against the success conditions in the module docstring."""
-    cfg, env = scene.config, scene.env
+def evaluate_shelf(scene: ShelfScene, ex: Execution, env: SimEnv) -> Outcome:
+    """Score an execution (run in ``env``) against the module docstring's success conditions."""
+    cfg = scene.config
     if ex.failure:
         return Outcome.fail(ex.failure, detail=ex.detail)
     tol = -cfg.region_tol

@@ -10,11 +10,19 @@ fast on a GPU. ``"auto"`` picks ``"egl"`` only when a GPU device node is present
 (``/dev/nvidia*`` or ``/dev/dri/renderD*``) and the plugin loads, otherwise ``"tiny"``: without
 a GPU, EGL falls back to Mesa's software llvmpipe, which is no faster. The two renderers do not
 give identical pixels, so the renderer used is recorded with every capture.
+
+Snapshots: :meth:`SimEnv.snapshot` records how the world was built (every body-adding,
+removing and recolouring call, in order) and its full physics state (pybullet's ``.bullet``
+file); :meth:`SimEnv.from_snapshot` rebuilds that world in a fresh client. pybullet's in-memory
+``restoreState`` restores poses and velocities but not the collision pairs' bookkeeping, so a
+world that went through other contacts since saving steps differently afterwards (measured:
+2e-6 m after 200 steps); a rebuilt world always starts the same.
 """
 
 from __future__ import annotations
 
 import contextlib
+import copy
 import ctypes
 import glob
 import hashlib
@@ -22,9 +30,9 @@ import os
 import pkgutil
 import sys
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 import trimesh
@@ -98,8 +106,8 @@ def _quiet_c_output() -> Iterator[None]:
         for fd in (1, 2):
             saved.append((fd, os.dup(fd)))
     except OSError:
-        for _, copy in saved:
-            os.close(copy)
+        for _, dup in saved:
+            os.close(dup)
         yield
         return
     try:
@@ -109,9 +117,9 @@ def _quiet_c_output() -> Iterator[None]:
             yield
             _LIBC.fflush(None)
     finally:
-        for fd, copy in saved:
-            os.dup2(copy, fd)
-            os.close(copy)
+        for fd, dup in saved:
+            os.dup2(dup, fd)
+            os.close(dup)
 
 
 _LIBC = ctypes.CDLL(None)
@@ -122,6 +130,35 @@ with _quiet_c_output():
 
 def _gpu_present() -> bool:
     return bool(glob.glob("/dev/nvidia[0-9]*") or glob.glob("/dev/dri/renderD*"))
+
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _recorded(method: F) -> F:
+    """Record a world-building call (name, arguments, result) for :meth:`SimEnv.snapshot`;
+    calls made inside another recorded call are not recorded again."""
+    def wrapper(self: SimEnv, *args: Any, **kwargs: Any) -> Any:
+        self._depth += 1
+        try:
+            result = method(self, *args, **kwargs)
+        finally:
+            self._depth -= 1
+        if self._depth == 0:  # copied: a caller may reuse its arrays
+            self._recipe.append((method.__name__, copy.deepcopy(args), copy.deepcopy(kwargs),
+                                 result))
+        return result
+    wrapper.__name__, wrapper.__doc__ = method.__name__, method.__doc__
+    return wrapper  # type: ignore[return-value]
+
+
+@dataclass(frozen=True, eq=False)
+class Snapshot:
+    """A world's build calls, in order, and its physics state (``.bullet`` bytes)."""
+
+    config: SimConfig
+    recipe: tuple[tuple[str, tuple, dict, Any], ...]
+    state: bytes
 
 
 class SimEnv:
@@ -143,6 +180,8 @@ class SimEnv:
         # creation pose) in the body frame; we keep each body's offset and always speak of the
         # body frame.
         self._T_body_com: dict[int, np.ndarray] = {}
+        self._recipe: list[tuple[str, tuple, dict, Any]] = []
+        self._depth = 0
 
     def _setup_renderer(self, wanted: RendererName) -> Literal["tiny", "egl"]:
         if wanted == "tiny" or (wanted == "auto" and not _gpu_present()):
@@ -189,6 +228,7 @@ class SimEnv:
                                    spinningFriction=self.config.spinning_friction)
         return body
 
+    @_recorded
     def add_box(self, half_extents: Sequence[float], T_world_body: np.ndarray | None = None,
                 mass: float = 0.0, rgba: Sequence[float] = (0.7, 0.7, 0.7, 1.0),
                 friction: float = 0.5) -> int:
@@ -201,6 +241,7 @@ class SimEnv:
         vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=he, rgbaColor=list(rgba))
         return self._add_body(col, vis, mass, T_world_body, friction)
 
+    @_recorded
     def add_boxes(self, boxes: Sequence[tuple[Sequence[float], np.ndarray]],
                   T_world_body: np.ndarray | None = None, mass: float = 0.0,
                   rgba: Sequence[float] = (0.7, 0.7, 0.7, 1.0), friction: float = 0.5,
@@ -231,6 +272,7 @@ class SimEnv:
                                        rgbaColors=[list(rgba)] * n)
         return self._add_body(col, vis, mass, T_world_body, friction, com)
 
+    @_recorded
     def add_cylinder(self, radius: float, height: float, T_world_body: np.ndarray | None = None,
                      mass: float = 0.0, rgba: Sequence[float] = (0.7, 0.7, 0.7, 1.0),
                      friction: float = 0.5) -> int:
@@ -242,6 +284,7 @@ class SimEnv:
         mesh = trimesh.creation.cylinder(radius=radius, height=height, sections=64)
         return self._add_body(col, self._mesh_visual(mesh, rgba), mass, T_world_body, friction)
 
+    @_recorded
     def add_sphere(self, radius: float, T_world_body: np.ndarray | None = None, mass: float = 0.0,
                    rgba: Sequence[float] = (0.7, 0.7, 0.7, 1.0), friction: float = 0.5) -> int:
         """A sphere of the given radius (m). Returns its body id."""
@@ -270,6 +313,7 @@ class SimEnv:
         return self.client.createVisualShape(pybullet.GEOM_MESH, fileName=path,
                                              rgbaColor=list(rgba))
 
+    @_recorded
     def add_mesh(self, visual_path: str, collision_paths: Sequence[str],
                  T_world_body: np.ndarray | None = None, mass: float = 0.0,
                  rgba: Sequence[float] = (0.7, 0.7, 0.7, 1.0), friction: float = 0.5) -> int:
@@ -296,6 +340,7 @@ class SimEnv:
             raise ValueError(f"pybullet could not load the mesh {visual_path}")
         return self._add_body(col, vis, mass, T_world_body, friction)
 
+    @_recorded
     def load_urdf(self, path: str | os.PathLike, T_world_body: np.ndarray | None = None,
                   fixed: bool = False, friction: float = 0.5) -> int:
         """Load a URDF (its inertial values used as written); returns its body id."""
@@ -322,10 +367,46 @@ class SimEnv:
         return self.add_box((half_size, half_size, thickness),
                             make_transform(translation=(0.0, 0.0, z - thickness)), rgba=rgba)
 
+    @_recorded
     def remove(self, body: int) -> None:
         """Remove a body from the world."""
         self.client.removeBody(body)
         self._T_body_com.pop(body, None)
+
+    @_recorded
+    def set_rgba(self, body: int, rgba: Sequence[float]) -> None:
+        """Recolour a body's visual shape."""
+        self.client.changeVisualShape(body, -1, rgbaColor=[float(v) for v in rgba])
+
+    def snapshot(self) -> Snapshot:
+        """This world's build calls and its current physics state (see the module docstring).
+
+        Only bodies made through this env's methods are rebuilt; constraints are not saved.
+        """
+        path = os.path.join(self._scratch.name, "snapshot.bullet")
+        self.client.saveBullet(path)
+        with open(path, "rb") as f:
+            state = f.read()
+        return Snapshot(self.config, tuple(self._recipe), state)
+
+    @classmethod
+    def from_snapshot(cls, snapshot: Snapshot) -> SimEnv:
+        """A fresh env that repeats ``snapshot``'s build calls and restores its state."""
+        env = cls(snapshot.config)
+        try:
+            for name, args, kwargs, result in snapshot.recipe:
+                again = getattr(env, name)(*args, **kwargs)
+                if again != result:
+                    raise RuntimeError(f"rebuilding a snapshot: {name} gave {again}, the "
+                                       f"original gave {result}")
+            path = os.path.join(env._scratch.name, "restore.bullet")
+            with open(path, "wb") as f:
+                f.write(snapshot.state)
+            env.client.restoreState(fileName=path)
+        except BaseException:
+            env.close()
+            raise
+        return env
 
     def bodies(self) -> list[int]:
         """Ids of all bodies in the world, in creation order."""

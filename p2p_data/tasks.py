@@ -3,8 +3,8 @@
 ``TASKS`` maps each task name to its config class. A scene (:class:`ShelfScene` or
 :class:`BlockScene`) is a pure function of its config and seed; :func:`observe` renders its
 captures, object view and ground truth from the saved initial state, and :func:`run_attempt`
-executes one attempt from that same state, so any number of attempts can be tried on one
-scene and every result reproduces.
+executes one attempt in a fresh world rebuilt from the scene's snapshot, so any number of
+attempts can be tried on one scene and each result is the same whatever ran before it.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import numpy as np
 
 from p2p_data.attempt import Attempt, Outcome, execute
 from p2p_data.captures import CaptureSet, capture
+from p2p_data.gripper import Gripper
 from p2p_data.insertion_task import BlockScene, BlockTaskConfig, build_block_scene
 from p2p_data.object_library import ObjectLibrary
 from p2p_data.object_view import ObjectView, object_view
@@ -70,8 +71,10 @@ def observe(scene: Scene) -> Observation:
 
 
 def run_attempt(scene: Scene, attempt: Attempt) -> Outcome:
-    """Execute ``attempt`` from the scene's initial state and score it."""
-    scene.env.client.restoreState(scene.saved)
-    ex = execute(scene.env, scene.gripper, scene.target, attempt, scene.config.attempt,
-                 scene.workspace)
-    return scene.evaluate(ex)
+    """Execute ``attempt`` on the scene's initial state, in a world rebuilt from its snapshot
+    (never in ``scene.env``, whose contact bookkeeping remembers earlier attempts)."""
+    with SimEnv.from_snapshot(scene.snapshot) as env:
+        gripper = Gripper(env, scene.gripper.config, bodies=scene.gripper.bodies)
+        ex = execute(env, gripper, scene.target, attempt, scene.config.attempt,
+                     scene.workspace)
+        return scene.evaluate(ex, env)

@@ -171,3 +171,49 @@ def test_bad_shapes_and_configs_are_clear_errors():
         SimConfig(renderer="vulkan")
     with pytest.raises(ConfigError, match="timestep"):
         SimConfig(timestep=0.0)
+
+
+def _stack(env):
+    env.add_plane()
+    boxes = [env.add_box((0.03, 0.02, 0.01),
+                         make_transform(translation=(0.01 * i, 0, 0.03 + 0.03 * i)), mass=0.2)
+             for i in range(4)]
+    gone = env.add_sphere(0.02, make_transform(translation=(0.3, 0, 0.1)), mass=0.1)
+    env.remove(gone)
+    env.set_rgba(boxes[0], (1, 0, 0, 1))
+    return boxes
+
+
+def _state(env, bodies):
+    return b"".join(np.array([*env.client.getBasePositionAndOrientation(b)[0],
+                              *env.client.getBaseVelocity(b)[0]]).tobytes() for b in bodies)
+
+
+def test_snapshot_rebuilds_bodies_poses_and_velocities():
+    with SimEnv() as env:
+        boxes = _stack(env)
+        env.step(60)  # mid-fall: velocities are non-zero
+        snap = env.snapshot()
+        expected = _state(env, boxes)
+        with SimEnv.from_snapshot(snap) as again:
+            assert again.bodies() == env.bodies()
+            assert _state(again, boxes) == expected
+            assert again.client.getVisualShapeData(boxes[0])[0][7] == (1.0, 0.0, 0.0, 1.0)
+
+
+def test_rebuilt_worlds_step_alike_whatever_the_original_went_through():
+    with SimEnv() as env:
+        boxes = _stack(env)
+        env.settle()
+        snap, saved = env.snapshot(), env.client.saveState()
+        # a history with new contacts, then back to the saved state in memory
+        env.set_pose(boxes[3], make_transform(translation=(0.2, 0.0, 0.05)))
+        env.step(200)
+        env.client.restoreState(saved)
+        runs = []
+        for _ in range(2):
+            with SimEnv.from_snapshot(snap) as world:
+                world.set_pose(boxes[3], make_transform(translation=(0.0, 0.0, 0.2)))
+                world.step(300)
+                runs.append(_state(world, boxes))
+        assert runs[0] == runs[1]
