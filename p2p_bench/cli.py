@@ -13,6 +13,7 @@ from p2p_bench.assets_bench import (
     format_asset_timings,
     run_asset_bench,
 )
+from p2p_bench.perf_bench import PerfBenchConfig, format_perf, run_perf_bench
 from p2p_bench.render_bench import RenderBenchConfig, format_timings, run_render_bench
 from p2p_bench.tasks_bench import TaskBenchConfig, format_task_timings, run_task_bench
 from p2p_data.cli.common import run
@@ -65,6 +66,22 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--attempts", type=int, default=td.attempts, help="attempts per episode")
     t.add_argument("--sheets", type=Path, default=None,
                    help="folder for a capture sheet (PNG) of each task's first timed episode")
+    pd = PerfBenchConfig()
+    f = sub.add_parser("perf", help="generation episodes/s at 1 and 2 workers, bytes per "
+                                    "episode, DataLoader items/s against raw reads",
+                       description="Generate the same dataset with 1 and W workers, report "
+                                   "episodes/s and bytes per episode, then load it through "
+                                   "EpisodeDataset and a DataLoader against the raw zarr "
+                                   "read-and-decode rate of the same chunks (one run; compare "
+                                   "the ratios).",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    f.add_argument("--task", choices=("shelf", "block-insertion"), default=pd.task,
+                   help="task to generate")
+    f.add_argument("--n", type=int, default=pd.n, help="episodes per generation run")
+    f.add_argument("--workers", type=int, default=pd.workers, help="workers of the parallel run")
+    f.add_argument("--loader-workers", type=int, default=pd.loader_workers,
+                   help="DataLoader worker processes")
+    f.add_argument("--epochs", type=int, default=pd.epochs, help="passes per timed load")
     return p
 
 
@@ -82,6 +99,10 @@ def _handle(args: argparse.Namespace) -> int:
     elif args.command == "tasks":
         cfg = TaskBenchConfig(episodes=args.episodes, attempts=args.attempts, sheets=args.sheets)
         print(format_task_timings(run_task_bench(cfg)))
+    elif args.command == "perf":
+        cfg = PerfBenchConfig(task=args.task, n=args.n, workers=args.workers,
+                              loader_workers=args.loader_workers, epochs=args.epochs)
+        print(format_perf(run_perf_bench(cfg)))
     return 0
 
 

@@ -1,137 +1,216 @@
-"""Dataset generation: episodes from seeds, written to a folder with their config.
+"""Dataset generation: episodes made in parallel, written shard by shard, resumable.
 
-For now each episode is one compressed ``.npz`` (captures and ground truth) and a preview PNG,
-in a folder holding ``config.json`` (the generation config, the package version and the
-renderer). Episode i is made from ``episode_seed(seed, task, split, i)`` alone, and that seed is
-stored with it, so any episode can be rebuilt on its own.
+Work is split into units of a few consecutive episodes, never across a shard boundary. Worker
+processes (``spawn``ed, each with its own simulator per episode) make the units' episodes;
+the main process alone writes: once all of a shard's episodes are back, it writes the shard
+whole and commits it (:mod:`p2p_data.store`). Episode i is a pure function of the config and
+i (:mod:`p2p_data.recording`), so the worker count, the order in which units finish, and
+interruptions never change the arrays. ``resume`` regenerates every shard without a valid
+commit marker and keeps the rest.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import importlib.metadata
-import json
-import shutil
+import ctypes
+import multiprocessing
+import os
+import signal
+import sys
 import time
-from dataclasses import dataclass, field
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
-from p2p_data.captures import CaptureConfig, CaptureSet, capture
+from p2p_data.commits import remove_temporaries
 from p2p_data.config import require, to_dict
 from p2p_data.errors import UserError
-from p2p_data.preview import save_capture_sheet
-from p2p_data.seeding import SPLITS, episode_rng, episode_seed
-from p2p_data.sim import SimConfig, SimEnv
-from p2p_data.tabletop import BodyState, TabletopConfig, build_scene
+from p2p_data.gen_config import GenConfig
+from p2p_data.object_library import ObjectLibrary
+from p2p_data.recording import EpisodeRecord, record_episode
+from p2p_data.seeding import episode_seed
+from p2p_data.shelf_task import ShelfTaskConfig
+from p2p_data.store import (
+    Store,
+    committed_shards,
+    config_hash,
+    create_store,
+    disk_bytes,
+    is_store,
+    open_store,
+    remove_store,
+    write_shard,
+)
+from p2p_data.version import package_version
 
-TASKS = ("primitives",)
-CONFIG_FILE = "config.json"
-FORMAT = "p2p-npz-episodes"
-FORMAT_VERSION = 1
+BAR_FORMAT = "{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}, {rate_noinv_fmt}]"
+"""tqdm's bar with the rate always in episodes per second (never inverted to s/ep)."""
+
+
+def default_workers() -> int:
+    """The cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
 
 
 @dataclass(frozen=True)
-class GenConfig:
-    """What ``p2p-gen`` makes: task, split, count, seed, output folder, capture settings."""
+class RunOptions:
+    """How a run is carried out; none of it changes the data."""
 
-    task: str = "primitives"
-    """Task to generate (one of TASKS)."""
-    n: int = 2
-    """Number of episodes."""
-    split: str = "train"
-    """``train`` or ``test``; their seeds never overlap."""
-    seed: int = 0
-    """Base seed; episode i's seed derives from (seed, task, split, i)."""
-    out: Path = Path("datasets/primitives-train")
-    """Output folder."""
+    out: Path
+    workers: int = 1
+    resume: bool = False
+    """Keep committed shards of an existing store made with the same config; make the rest."""
     overwrite: bool = False
-    """Replace an existing output folder."""
-    capture: CaptureConfig = field(default_factory=CaptureConfig)
-    sim: SimConfig = field(default_factory=SimConfig)
-    scene: TabletopConfig = field(default_factory=TabletopConfig)
+    """Delete an existing store at ``out`` first."""
+    progress: bool = True
 
     def __post_init__(self) -> None:
-        require(self.task in TASKS, f"unknown task {self.task!r}; available: {', '.join(TASKS)}")
-        require(self.split in SPLITS, f"split must be one of {SPLITS}, got {self.split!r}")
-        require(self.n >= 1, f"n must be >= 1, got {self.n}")
-        require(self.seed >= 0, f"seed must be >= 0, got {self.seed}")
+        require(self.workers >= 1, f"workers must be >= 1, got {self.workers}")
+        require(not (self.resume and self.overwrite), "--resume and --overwrite exclude each "
+                "other: resume keeps the existing episodes, overwrite deletes them")
         object.__setattr__(self, "out", Path(self.out))
 
 
 @dataclass(frozen=True)
 class GenSummary:
-    """What a generation run made."""
+    """What a run did: episodes made now, committed in all, bytes on disk, wall time (s)."""
 
     out: Path
-    episodes: int
-    settled: int
+    made: int
+    committed: int
+    total: int
     bytes_on_disk: int
     seconds: float
 
 
-def package_version() -> str:
+def _config_differences(old: dict, new: dict, prefix: str = "") -> list[str]:
+    diffs = []
+    for key in sorted(set(old) | set(new)):
+        a, b = old.get(key), new.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            diffs += _config_differences(a, b, f"{prefix}{key}.")
+        elif a != b:
+            diffs.append(f"{prefix}{key}: {a!r} -> {b!r}")
+    return diffs
+
+
+def _resume(cfg: GenConfig, out: Path) -> Store:
+    store = open_store(out)
+    if store.attrs["config_sha256"] != config_hash(cfg):
+        diffs = _config_differences(store.attrs["config"], to_dict(cfg))
+        raise UserError(f"{out} was made with another config ({'; '.join(diffs)}); pass "
+                        f"--overwrite to replace it, or choose another --out")
+    if store.attrs["package_version"] != package_version():
+        raise UserError(f"{out} was made by pick2place {store.attrs['package_version']}, this "
+                        f"is {package_version()}; resuming could mix episodes of two versions. "
+                        f"Pass --overwrite to regenerate it")
+    remove_temporaries(out)
+    return store
+
+
+def prepare_store(cfg: GenConfig, opts: RunOptions) -> Store:
+    """The store to write into: a new one, the one to resume, or a replaced one."""
+    out = opts.out
+    if is_store(out):
+        if opts.resume:
+            return _resume(cfg, out)
+        if not opts.overwrite:
+            store = open_store(out)
+            done = sum(len(m["episodes"]) for m in committed_shards(store).values())
+            raise UserError(f"{out} already holds a store ({done} of {store.config.n} episodes "
+                            f"committed); pass --resume to finish it, --overwrite to replace "
+                            f"it, or choose another --out")
+        remove_store(out)
+    elif out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise UserError(f"{out} exists and is not a pick2place store; refusing to write into "
+                        f"or delete it (choose another --out)")
+    return create_store(out, cfg)
+
+
+def work_units(cfg: GenConfig, shards: list[int], workers: int) -> list[list[int]]:
+    """Runs of consecutive episode indices, within one shard each, small enough to keep
+    ``workers`` busy (unit size never changes the data)."""
+    size = max(1, min(8, -(-sum(len(cfg.shard_range(k)) for k in shards) // (4 * workers))))
+    units = []
+    for k in shards:
+        idx = list(cfg.shard_range(k))
+        units += [idx[i:i + size] for i in range(0, len(idx), size)]
+    return units
+
+
+class EpisodeFailed(UserError):
+    """An episode could not be made; the message names it and its seed."""
+
+
+def make_unit(cfg: GenConfig, indices: list[int]) -> list[EpisodeRecord]:
+    """Make the episodes ``indices`` of ``cfg``, sharing one object library."""
+    task_cfg = cfg.task_config()
+    library = (ObjectLibrary(task_cfg.collision) if isinstance(task_cfg, ShelfTaskConfig)
+               else None)
+    records = []
+    for i in indices:
+        try:
+            records.append(record_episode(cfg, i, library))
+        except Exception as exc:
+            seed = episode_seed(cfg.seed, cfg.task, cfg.split, i)
+            raise EpisodeFailed(f"episode {i} (seed {seed}) could not be made: "
+                                f"{type(exc).__name__}: {exc}. Committed shards are kept; "
+                                f"reproduce with p2p_data.recording.record_episode(config, "
+                                f"{i}) and report it") from exc
+    return records
+
+
+def _make_unit_args(args: tuple[GenConfig, list[int]]) -> list[EpisodeRecord]:
+    return make_unit(*args)
+
+
+def _worker_init() -> None:
+    """Workers leave Ctrl-C to the parent, and on Linux die with it (a killed generator
+    leaves no orphans behind)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        pr_set_pdeathsig = 1
+        ctypes.CDLL(None).prctl(pr_set_pdeathsig, signal.SIGKILL)
+
+
+def _results(cfg: GenConfig, units: list[list[int]], workers: int
+             ) -> Iterator[list[EpisodeRecord]]:
+    if workers == 1 or len(units) == 1:
+        for unit in units:
+            yield make_unit(cfg, unit)
+        return
+    ctx = multiprocessing.get_context("spawn")
+    pool = ctx.Pool(min(workers, len(units)), initializer=_worker_init)
     try:
-        return importlib.metadata.version("pick2place")
-    except importlib.metadata.PackageNotFoundError:
-        return "unknown"
+        yield from pool.imap_unordered(_make_unit_args, [(cfg, u) for u in units])
+        pool.close()
+    finally:
+        pool.terminate()
+        pool.join()
 
 
-def make_episode(cfg: GenConfig, index: int) -> tuple[int, CaptureSet, list[BodyState], bool]:
-    """Build and capture episode ``index``; returns its seed, captures, state, settled flag."""
-    seed = episode_seed(cfg.seed, cfg.task, cfg.split, index)
-    rng = episode_rng(seed)
-    with SimEnv(cfg.sim) as env:
-        states, settled = build_scene(env, rng, cfg.scene)
-        captures = capture(env, (0.0, 0.0, 0.05), cfg.capture)
-    return seed, captures, states, settled
-
-
-def _write_episode(path: Path, seed: int, cap: CaptureSet, states: list[BodyState],
-                   settled: bool) -> None:
-    state_json = json.dumps([dataclasses.asdict(s) for s in states])
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez_compressed(tmp, rgb=cap.rgb, depth=cap.depth, seg=cap.seg, K=cap.intrinsics.K,
-                        T_world_cam=cap.T_world_cam, seed=np.int64(seed),
-                        settled=np.bool_(settled), state_json=np.array(state_json))
-    tmp.replace(path)  # an episode appears whole or not at all
-
-
-def _prepare_out(cfg: GenConfig) -> None:
-    out = cfg.out
-    if out.exists() and any(out.iterdir()):
-        if not cfg.overwrite:
-            raise UserError(f"{out} already exists and is not empty; pass --overwrite to replace "
-                            f"it or choose another --out")
-        if not (out / CONFIG_FILE).is_file():
-            raise UserError(f"{out} is not a pick2place dataset (no {CONFIG_FILE}); refusing to "
-                            f"delete it even with --overwrite")
-        shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
-
-
-def episode_name(index: int) -> str:
-    return f"episode_{index:06d}"
-
-
-def generate(cfg: GenConfig) -> GenSummary:
-    """Generate ``cfg.n`` episodes into ``cfg.out``, with a progress bar."""
-    _prepare_out(cfg)
-    meta = {"format": FORMAT, "format_version": FORMAT_VERSION,
-            "package_version": package_version(), "config": to_dict(cfg)}
+def generate(cfg: GenConfig, opts: RunOptions) -> GenSummary:
+    """Generate (or finish) the dataset ``cfg`` at ``opts.out``; returns what was done."""
     start = time.perf_counter()
-    settled_count = 0
-    renderer = None
-    for i in tqdm(range(cfg.n), desc=f"{cfg.task}/{cfg.split}", unit="ep"):
-        seed, cap, states, settled = make_episode(cfg, i)
-        renderer = cap.renderer
-        _write_episode(cfg.out / f"{episode_name(i)}.npz", seed, cap, states, settled)
-        save_capture_sheet(cap, cfg.out / f"{episode_name(i)}.png",
-                           title=f"{cfg.task} {cfg.split} episode {i} (seed {seed})")
-        settled_count += settled
-    meta["renderer"] = renderer
-    (cfg.out / CONFIG_FILE).write_text(json.dumps(meta, indent=2, sort_keys=True))
-    size = sum(p.stat().st_size for p in cfg.out.iterdir() if p.is_file())
-    return GenSummary(cfg.out, cfg.n, settled_count, size, time.perf_counter() - start)
+    store = prepare_store(cfg, opts)
+    done = committed_shards(store)
+    todo = [k for k in range(cfg.n_shards) if k not in done]
+    units = work_units(cfg, todo, opts.workers)
+    pending: dict[int, list[EpisodeRecord]] = {k: [] for k in todo}
+    total = sum(len(u) for u in units)
+    bar = tqdm(total=total, desc=f"{cfg.task}/{cfg.split}", unit="ep", disable=not opts.progress,
+               dynamic_ncols=True, bar_format=BAR_FORMAT)
+    with bar:
+        for records in _results(cfg, units, opts.workers):
+            shard = records[0].index // cfg.episodes_per_shard
+            pending[shard] += records
+            if len(pending[shard]) == len(cfg.shard_range(shard)):
+                write_shard(store, shard, sorted(pending.pop(shard), key=lambda r: r.index))
+            bar.update(len(records))
+    committed = sum(len(m["episodes"]) for m in committed_shards(store).values())
+    return GenSummary(opts.out, total, committed, cfg.n, disk_bytes(opts.out),
+                      time.perf_counter() - start)

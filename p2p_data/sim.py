@@ -132,6 +132,15 @@ def _gpu_present() -> bool:
     return bool(glob.glob("/dev/nvidia[0-9]*") or glob.glob("/dev/dri/renderD*"))
 
 
+def resolve_renderer(wanted: RendererName) -> Literal["tiny", "egl"]:
+    """The renderer ``wanted`` gives on this machine (``auto``: ``egl`` only with a GPU and
+    a loadable plugin), found by opening and closing one world."""
+    if wanted != "auto":
+        return wanted
+    with SimEnv(SimConfig(renderer="auto")) as env:
+        return env.renderer
+
+
 F = TypeVar("F", bound=Callable[..., Any])
 
 

@@ -1,32 +1,55 @@
-"""``p2p-data``: look at generated datasets."""
+"""``p2p-data``: inspect and verify episode stores."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 from p2p_data.cli.common import run
-from p2p_data.episodes import summarise
+from p2p_data.inspection import format_info, store_info, verify_store
 
 PROG = "p2p-data"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=PROG, description="Inspect pick2place datasets.")
+    p = argparse.ArgumentParser(prog=PROG, description="Inspect pick2place episode stores.")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    info = sub.add_parser("info", help="summarise a dataset: config, episodes, seeds, depth",
-                          description="Print a dataset's config and one line per episode.")
-    info.add_argument("path", type=Path, help="dataset folder written by p2p-gen")
+    info = sub.add_parser("info", help="task, split, schema, episodes, sizes, arrays",
+                          description="Print what a store holds: task, split, schema version, "
+                                      "committed episodes, size on disk, and per array its "
+                                      "shape, dtype and stored bytes.")
+    info.add_argument("path", type=Path, help="store folder written by p2p-gen")
+    info.add_argument("--json", action="store_true", help="one JSON object instead of text")
+    verify = sub.add_parser("verify", help="decode every committed episode, check checksums",
+                            description="Decode every committed episode and compare each "
+                                        "array's CRC-32 with its commit marker. Exit 0 when "
+                                        "sound, 1 naming each bad episode otherwise.")
+    verify.add_argument("path", type=Path, help="store folder written by p2p-gen")
     return p
+
+
+def _verify(path: Path) -> int:
+    report = verify_store(path)
+    for index, problems in sorted(report.bad.items()):
+        print(f"episode {index}: BAD: {'; '.join(problems)}")
+    for marker in report.damaged_markers:
+        print(f"damaged commit marker {marker} (its shard counts as uncommitted)")
+    tail = (f"; {len(report.uncommitted)} episodes not committed (finish with p2p-gen ... "
+            f"--resume)" if report.uncommitted else "")
+    verdict = "OK" if report.ok else f"{len(report.bad)} bad episodes"
+    print(f"{path}: {report.checked} committed episodes checked, {verdict}{tail}")
+    return 0 if report.ok else 1
 
 
 def _handle(args: argparse.Namespace) -> int:
     if args.command == "info":
-        print(summarise(args.path))
-        print(f"  previews: {args.path}/episode_*.png")
-    return 0
+        info = store_info(args.path)
+        print(json.dumps(info, indent=2) if args.json else format_info(info))
+        return 0
+    return _verify(args.path)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,4 +1,4 @@
-"""``p2p-gen``: generate a dataset of simulated episodes."""
+"""``p2p-gen``: generate a dataset of simulated task episodes into a zarr episode store."""
 
 from __future__ import annotations
 
@@ -7,55 +7,82 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from p2p_data.captures import CaptureConfig
 from p2p_data.cli.common import human_bytes, run
-from p2p_data.generate import TASKS, GenConfig, generate
+from p2p_data.gen_config import SETTINGS, TASK_NAMES, GenConfig
+from p2p_data.generate import GenSummary, RunOptions, default_workers, generate
 from p2p_data.seeding import SPLITS
-from p2p_data.sim import SimConfig
+from p2p_data.sim import resolve_renderer
 
 PROG = "p2p-gen"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    defaults, cap = GenConfig(), CaptureConfig()
+    d = GenConfig()
     p = argparse.ArgumentParser(
         prog=PROG, formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-        description="Generate simulated episodes (scene, 24-view captures, ground truth) into "
-                    "a dataset folder. Episode i is a pure function of (seed, task, split, i).")
-    p.add_argument("--task", choices=TASKS, default=defaults.task,
-                   help="task whose scenes to generate")
-    p.add_argument("--n", type=int, default=defaults.n, help="number of episodes")
-    p.add_argument("--split", choices=SPLITS, default=defaults.split,
+        description="Generate simulated pick-and-place episodes (scene, multi-view captures, "
+                    "object view, ground truth, attempts) into a zarr episode store. Episode i "
+                    "is a pure function of (seed, task, split, setting, i); runs can be "
+                    "interrupted and finished with --resume.")
+    p.add_argument("--task", choices=TASK_NAMES, default=d.task, help="task to generate")
+    p.add_argument("--n", type=int, default=d.n, help="number of episodes")
+    p.add_argument("--split", choices=SPLITS, default=d.split,
                    help="dataset split; train and test seeds never overlap")
-    p.add_argument("--seed", type=int, default=defaults.seed,
+    settings = "; ".join(f"{t}: {', '.join(s)}" for t, s in SETTINGS.items())
+    p.add_argument("--setting", default=None,
+                   help=f"task setting, the first listed by default ({settings})")
+    p.add_argument("--seed", type=int, default=d.seed,
                    help="base seed from which every episode's seed derives")
     p.add_argument("--out", type=Path, default=None,
-                   help="output folder (default: datasets/TASK-SPLIT)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace an existing dataset folder at --out")
-    p.add_argument("--views", type=int, default=cap.n_views,
-                   help="capture views per episode, on rings looking at the scene centre")
-    p.add_argument("--width", type=int, default=cap.width, help="capture width in pixels")
-    p.add_argument("--height", type=int, default=cap.height, help="capture height in pixels")
+                   help="store folder (default: datasets/TASK-SETTING-SPLIT)")
+    p.add_argument("--workers", type=int, default=default_workers(),
+                   help="worker processes (default: the cores available)")
+    p.add_argument("--resume", action="store_true",
+                   help="finish an interrupted store made with the same config")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing store")
+    p.add_argument("--views", type=int, default=d.views, help="capture views per episode")
+    p.add_argument("--width", type=int, default=d.width, help="capture width in pixels")
+    p.add_argument("--height", type=int, default=d.height, help="capture height in pixels")
+    p.add_argument("--attempts", type=int, default=None,
+                   help="attempts stored per episode (default: block-insertion 1, the oracle's "
+                        "demonstration; shelf 0, random exploration costs 0.6 s per attempt)")
+    p.add_argument("--shard-size", type=int, default=d.episodes_per_shard,
+                   help="episodes per shard file (the unit of writing and committing)")
     p.add_argument("--renderer", choices=("auto", "tiny", "egl"), default="auto",
                    help="pybullet renderer: tiny (CPU), egl (OpenGL), auto (egl with a GPU)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
 
-def config_from_args(args: argparse.Namespace) -> GenConfig:
-    """The typed config that a parsed command line asks for."""
-    out = args.out if args.out is not None else Path("datasets") / f"{args.task}-{args.split}"
-    capture = CaptureConfig(n_views=args.views, width=args.width, height=args.height)
-    return GenConfig(task=args.task, n=args.n, split=args.split, seed=args.seed, out=out,
-                     overwrite=args.overwrite, capture=capture,
-                     sim=SimConfig(renderer=args.renderer))
+def config_from_args(args: argparse.Namespace) -> tuple[GenConfig, RunOptions]:
+    """The dataset config and run options a parsed command line asks for."""
+    cfg = GenConfig(task=args.task, n=args.n, split=args.split, setting=args.setting or "",
+                    seed=args.seed, views=args.views, width=args.width, height=args.height,
+                    attempts=-1 if args.attempts is None else args.attempts,
+                    episodes_per_shard=args.shard_size,
+                    renderer=resolve_renderer(args.renderer))
+    out = args.out or Path("datasets") / f"{cfg.task}-{cfg.setting}-{cfg.split}"
+    return cfg, RunOptions(out=out, workers=args.workers, resume=args.resume,
+                           overwrite=args.overwrite, progress=not args.no_progress)
+
+
+def summary_line(s: GenSummary) -> str:
+    rate = s.made / s.seconds if s.seconds > 0 else 0.0
+    per = s.bytes_on_disk / max(s.committed, 1)
+    return (f"{s.out}: made {s.made} episodes in {s.seconds:.1f} s ({rate:.2f} episodes/s); "
+            f"{s.committed}/{s.total} committed, {human_bytes(s.bytes_on_disk)} on disk "
+            f"({human_bytes(per)} per episode)")
 
 
 def _handle(args: argparse.Namespace) -> int:
-    summary = generate(config_from_args(args))
-    print(f"wrote {summary.episodes} episodes ({summary.settled} settled) to {summary.out}: "
-          f"{human_bytes(summary.bytes_on_disk)} in {summary.seconds:.1f} s "
-          f"({summary.episodes / summary.seconds:.2f} episodes/s)")
+    cfg, opts = config_from_args(args)
+    try:
+        summary = generate(cfg, opts)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; committed shards are kept, finish with the same command "
+              f"and --resume", file=sys.stderr)
+        return 130
+    print(summary_line(summary))
     return 0
 
 

@@ -1,0 +1,104 @@
+"""``EpisodeDataset``: a torch Dataset over the committed episodes of an episode store.
+
+Item ``i`` is the ``i``-th committed episode (in index order) as a dict of tensors, keyed by
+the schema's array names (:mod:`p2p_data.schema`, ``datasets/README.md``), with one
+episode's shapes, for a store of V views of H x W px and an object view of h x w px:
+
+* ``captures/rgb`` (V, H, W, 3) uint8; ``captures/depth`` (V, H, W) float32 metres (0 = no
+  surface); ``captures/seg`` (V, H, W) int16; ``captures/T_world_cam`` (V, 4, 4) float64;
+  ``captures/K`` (3, 3) float64 intrinsics (pixels);
+* ``object_view/rgb`` (h, w, 3) uint8, ``object_view/depth`` (h, w) float32 m,
+  ``object_view/mask`` (h, w) bool, ``object_view/T_world_cam`` (4, 4), ``object_view/K``;
+* ``bodies/*`` (B, ...) ground-truth bodies, ``target/*`` the task's target, ``attempts/*``
+  (A, ...) where stored, ``episode/seed`` and ``episode/target_body`` () and
+  ``episode/index`` () int64.
+
+``keys`` picks a subset of the stored arrays (K matrices and the index are always included).
+The store is opened lazily in each process that reads it, so the Dataset is fork-safe
+and works with ``DataLoader(num_workers=...)``; nothing is read until an item is asked for.
+``cache=True`` copies the store's compressed files into RAM (per process) on first use and
+decodes from there: for training on stores that fit in memory compressed.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import zarr
+from torch.utils.data import Dataset
+from zarr.core.buffer import default_buffer_prototype
+from zarr.storage import MemoryStore
+
+from p2p_data.errors import UserError
+from p2p_data.schema import decode_depth
+from p2p_data.store import ZARR_DIR, committed_episodes, open_store
+
+
+def _memory_copy(zarr_dir: Path) -> MemoryStore:
+    """Every file of a zarr folder, compressed as stored, in a MemoryStore."""
+    proto = default_buffer_prototype()
+    files = {p.relative_to(zarr_dir).as_posix(): proto.buffer.from_bytes(p.read_bytes())
+             for p in zarr_dir.rglob("*") if p.is_file()}
+    return MemoryStore(files)
+
+
+class EpisodeDataset(Dataset):
+    """Committed episodes of the store at ``path`` (module docstring for the item layout)."""
+
+    def __init__(self, path: str | os.PathLike, keys: Sequence[str] | None = None,
+                 cache: bool = False) -> None:
+        store = open_store(Path(path), mode="r")
+        names = [s.name for s in store.specs]
+        self.keys = list(keys) if keys is not None else names
+        unknown = sorted(set(self.keys) - set(names))
+        if unknown:
+            raise UserError(f"{path}: no arrays {unknown} in this store; it has {names}")
+        self.path = store.path
+        self.config = store.config
+        self.attrs = store.attrs
+        self.episodes = committed_episodes(store)
+        self.indices = sorted(self.episodes)
+        self.cache = cache
+        self._K = {"captures/K": torch.tensor(store.attrs["captures_K"], dtype=torch.float64),
+                   "object_view/K": torch.tensor(store.attrs["object_view_K"],
+                                                 dtype=torch.float64)}
+        self._arrays: dict[str, zarr.Array] | None = None
+        self._pid: int | None = None
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_arrays"], state["_pid"] = None, None  # reopened in the receiving process
+        return state
+
+    def _open(self) -> dict[str, zarr.Array]:
+        if self._arrays is None or self._pid != os.getpid():
+            source = self.path / ZARR_DIR
+            root = zarr.open_group(_memory_copy(source) if self.cache else source, mode="r")
+            self._arrays = {k: root[k] for k in self.keys}  # type: ignore[misc]
+            self._pid = os.getpid()
+        return self._arrays
+
+    def episode_meta(self, i: int) -> dict[str, Any]:
+        """Item ``i``'s commit entry: index, seed, checksums, body names, task state,
+        attempt outcomes."""
+        return self.episodes[self.indices[i]]
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"episode {i} out of range: {len(self)} committed episodes")
+        index = self.indices[i]
+        item = {"episode/index": torch.tensor(index, dtype=torch.int64), **self._K}
+        for name, arr in self._open().items():
+            a = arr[index]
+            if name.endswith("/depth"):
+                a = decode_depth(a)
+            item[name] = torch.from_numpy(np.asarray(a))
+        return item

@@ -1,0 +1,210 @@
+"""The episode store: one zarr v3 group of arrays with a leading episode axis, plus commits.
+
+Layout of a store folder::
+
+    DIR/episodes.zarr/   zarr v3 group; its attributes hold the format, schema version,
+                         generation config, task config, package version and renderer
+    DIR/episodes.zarr/<group>/<array>/c/...   chunk and shard files
+    DIR/commits/shard-<k>.json                commit markers (p2p_data.commits)
+
+Shard ``k`` holds episodes ``[k E, (k + 1) E)`` (``E`` = ``episodes_per_shard``) of every
+array: images (schema ``image=True``) in one shard file of E one-episode chunks, small arrays
+in one chunk of E episodes. Exactly one writer writes a shard, whole, in one call per array,
+after deleting whatever an interrupted run left there; then it writes the shard's commit
+marker. An episode is visible only through its shard's marker.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import zarr
+from zarr.codecs import BloscCodec
+from zarr.core.sync import sync
+
+from p2p_data.attempt import REASONS
+from p2p_data.camera import Intrinsics
+from p2p_data.commits import array_crc, read_marker, remove_marker, write_marker
+from p2p_data.config import from_dict, to_dict
+from p2p_data.errors import UserError
+from p2p_data.gen_config import GenConfig
+from p2p_data.recording import EpisodeRecord
+from p2p_data.schema import (
+    BODY_KINDS,
+    DEPTH_STEP_M,
+    FORMAT,
+    SCHEMA_VERSION,
+    ArraySpec,
+    schema,
+)
+from p2p_data.version import package_version
+
+ZARR_DIR = "episodes.zarr"
+COMPRESSOR = BloscCodec(cname="zstd", clevel=5, shuffle="shuffle")
+
+
+def config_hash(cfg: GenConfig) -> str:
+    """SHA-256 of the config's canonical JSON: a dataset's identity."""
+    text = json.dumps(to_dict(cfg), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+@dataclass(frozen=True, eq=False)
+class Store:
+    """An open store: its folder, zarr group, generation config and array specs."""
+
+    path: Path
+    root: zarr.Group
+    config: GenConfig
+    attrs: dict[str, Any]
+    arrays: dict[str, zarr.Array]
+    """Every schema array, by name."""
+
+    @property
+    def specs(self) -> list[ArraySpec]:
+        return schema(self.config)
+
+    def array(self, name: str) -> zarr.Array:
+        return self.arrays[name]
+
+
+def _attributes(cfg: GenConfig) -> dict[str, Any]:
+    task_cfg = cfg.task_config()
+    return {"format": FORMAT, "schema_version": SCHEMA_VERSION, "task": cfg.task,
+            "split": cfg.split, "setting": cfg.setting, "n_episodes": cfg.n,
+            "episodes_per_shard": cfg.episodes_per_shard, "config": to_dict(cfg),
+            "config_sha256": config_hash(cfg), "task_config": to_dict(task_cfg),
+            "package_version": package_version(), "renderer": cfg.renderer,
+            "depth_step_m": DEPTH_STEP_M, "body_kinds": list(BODY_KINDS),
+            "reasons": list(REASONS),
+            "captures_K": task_cfg.capture.intrinsics.K.tolist(),
+            "object_view_K": _object_view_K(cfg)}
+
+
+def _object_view_K(cfg: GenConfig) -> list[list[float]]:
+    ov = cfg.task_config().object_view
+    return Intrinsics.from_fov(ov.width, ov.height, ov.fov_y_deg).K.tolist()
+
+
+def _create_array(root: zarr.Group, spec: ArraySpec, cfg: GenConfig) -> None:
+    e = cfg.episodes_per_shard
+    shape = (cfg.n, *spec.shape)
+    if spec.image:
+        chunks, shards = (1, *spec.shape), (e, *spec.shape)
+    else:
+        chunks, shards = (e, *spec.shape), None
+    fill = False if spec.dtype == "bool" else 0
+    root.create_array(spec.name, shape=shape, dtype=spec.dtype, chunks=chunks, shards=shards,
+                      compressors=COMPRESSOR, fill_value=fill,
+                      dimension_names=("episode", *[f"d{i}" for i in range(len(spec.shape))]),
+                      attributes={"unit": spec.unit, "description": spec.description})
+
+
+def create_store(path: Path, cfg: GenConfig) -> Store:
+    """Make an empty store for ``cfg`` at ``path`` (which must not hold one)."""
+    path = Path(path)
+    path.mkdir(parents=True, exist_ok=True)
+    root = zarr.open_group(path / ZARR_DIR, mode="w-", attributes=_attributes(cfg))
+    for spec in schema(cfg):
+        _create_array(root, spec, cfg)
+    return open_store(path)
+
+
+def is_store(path: Path) -> bool:
+    return (Path(path) / ZARR_DIR / "zarr.json").is_file()
+
+
+def open_store(path: Path, mode: str = "r+") -> Store:
+    """Open the store at ``path``; a clear error if it is not one this version reads."""
+    path = Path(path)
+    if not is_store(path):
+        what = "does not exist" if not path.exists() else f"has no {ZARR_DIR}/zarr.json"
+        raise UserError(f"{path} is not a pick2place episode store ({what}); make one with "
+                        f"p2p-gen")
+    try:
+        root = zarr.open_group(path / ZARR_DIR, mode=mode)
+        attrs = dict(root.attrs)
+    except Exception as exc:  # zarr raises many kinds on damaged metadata
+        raise UserError(f"{path / ZARR_DIR}: cannot open ({type(exc).__name__}: {exc}); the "
+                        f"store's metadata is damaged, regenerate it") from exc
+    if attrs.get("format") != FORMAT:
+        raise UserError(f"{path}: not a {FORMAT} store (format {attrs.get('format')!r})")
+    if attrs.get("schema_version") != SCHEMA_VERSION:
+        raise UserError(f"{path}: schema version {attrs.get('schema_version')}, this package "
+                        f"reads version {SCHEMA_VERSION}; regenerate it with this version")
+    cfg = from_dict(GenConfig, attrs["config"])
+    arrays = {}
+    for spec in schema(cfg):
+        try:
+            arrays[spec.name] = root[spec.name]
+        except Exception as exc:
+            raise UserError(f"{path / ZARR_DIR}: array {spec.name} is missing or damaged "
+                            f"({type(exc).__name__}); regenerate the store") from exc
+    return Store(path, root, cfg, attrs, arrays)
+
+
+def _delete_shard_data(store: Store, shard: int) -> None:
+    for spec in store.specs:
+        arr = store.array(spec.name)
+        key = arr.metadata.encode_chunk_key((shard,) + (0,) * len(spec.shape))
+        sync(arr.store_path.store.delete(f"{arr.path}/{key}"))
+
+
+def write_shard(store: Store, shard: int, records: list[EpisodeRecord]) -> None:
+    """Write shard ``shard`` whole from its episodes' records, then commit it."""
+    rng = store.config.shard_range(shard)
+    if [r.index for r in records] != list(rng):
+        raise ValueError(f"shard {shard} holds episodes {list(rng)}, got "
+                         f"{[r.index for r in records]}")
+    remove_marker(store.path, shard)
+    _delete_shard_data(store, shard)
+    for spec in store.specs:
+        store.array(spec.name)[rng.start:rng.stop] = np.stack([r.arrays[spec.name]
+                                                               for r in records])
+    episodes = [{"index": r.index, "seed": r.seed, "meta": r.meta,
+                 "crc32": {k: array_crc(v) for k, v in r.arrays.items()}} for r in records]
+    write_marker(store.path, shard, {"config_sha256": store.attrs["config_sha256"],
+                                     "package_version": store.attrs["package_version"],
+                                     "episodes": episodes})
+
+
+def committed_shards(store: Store) -> dict[int, dict[str, Any]]:
+    """Valid markers by shard index (markers of another config count as absent)."""
+    out = {}
+    for k in range(store.config.n_shards):
+        marker = read_marker(store.path, k)
+        if marker is not None and marker.get("config_sha256") == store.attrs["config_sha256"]:
+            out[k] = marker
+    return out
+
+
+def committed_episodes(store: Store) -> dict[int, dict[str, Any]]:
+    """Each committed episode's marker entry (index, seed, crc32, meta), by index."""
+    return {e["index"]: e for m in committed_shards(store).values() for e in m["episodes"]}
+
+
+def read_arrays(store: Store, index: int, names: list[str] | None = None
+                ) -> dict[str, np.ndarray]:
+    """Episode ``index``'s stored arrays (stored dtypes: depth in uint16 steps)."""
+    names = names if names is not None else [s.name for s in store.specs]
+    return {name: store.array(name)[index] for name in names}
+
+
+def disk_bytes(path: Path) -> int:
+    """Bytes of every file under ``path``."""
+    return sum(p.stat().st_size for p in Path(path).rglob("*") if p.is_file())
+
+
+def remove_store(path: Path) -> None:
+    """Delete a store folder; refuses anything that is not a store."""
+    path = Path(path)
+    if not is_store(path):
+        raise UserError(f"{path} is not a pick2place episode store; refusing to delete it "
+                        f"(choose another --out)")
+    shutil.rmtree(path)
