@@ -13,10 +13,19 @@ from p2p_bench.assets_bench import (
     format_asset_timings,
     run_asset_bench,
 )
+from p2p_bench.grasp_bench import GraspBenchConfig, format_grasp_trials, run_grasp_bench
 from p2p_bench.perf_bench import PerfBenchConfig, format_perf, run_perf_bench
 from p2p_bench.render_bench import RenderBenchConfig, format_timings, run_render_bench
+from p2p_bench.shell_bench import (
+    DEFAULT_CHECKPOINT,
+    format_scores,
+    run_eval_shell,
+    run_train_shell,
+)
 from p2p_bench.tasks_bench import TaskBenchConfig, format_task_timings, run_task_bench
 from p2p_data.cli.common import run
+from p2p_models.shell_data import ShellDataConfig
+from p2p_models.shell_net import ShellTrainConfig
 
 PROG = "p2p-bench"
 
@@ -82,6 +91,43 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--loader-workers", type=int, default=pd.loader_workers,
                    help="DataLoader worker processes")
     f.add_argument("--epochs", type=int, default=pd.epochs, help="passes per timed load")
+    gd = GraspBenchConfig()
+    g = sub.add_parser("grasps", help="lift rate of shell-sampled grasps in the simulator",
+                       description="Drop N objects of each set, reconstruct each from its "
+                                   "object view (oracle shell), sample grasps on the shell and "
+                                   "execute some with the tasks' virtual gripper; prints the "
+                                   "lift rate per set.",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    g.add_argument("--objects", type=int, default=gd.objects, help="objects per set")
+    g.add_argument("--per-object", type=int, default=gd.per_object,
+                   help="grasps executed per object, drawn among the sampled ones")
+    g.add_argument("--seed", type=int, default=gd.seed, help="base seed")
+    g.add_argument("--shell", choices=("oracle", "learned"), default=gd.shell,
+                   help="shell predictor the grasps are sampled on")
+    g.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT,
+                   help="UNet checkpoint for --shell learned")
+    sd, td_ = ShellDataConfig(), ShellTrainConfig()
+    ts = sub.add_parser("train-shell", help="train the learned shell predictor (UNet)",
+                        description="Ray-cast exact shells of synthetic training shapes from "
+                                    "random views, fit the UNet, save the checkpoint with its "
+                                    "configs and loss curve.",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    ts.add_argument("--objects", type=int, default=sd.objects, help="training objects")
+    ts.add_argument("--views", type=int, default=sd.views, help="views per object")
+    ts.add_argument("--steps", type=int, default=td_.steps, help="optimisation steps")
+    ts.add_argument("--batch", type=int, default=td_.batch, help="batch size")
+    ts.add_argument("--seed", type=int, default=td_.seed, help="seed of data and training")
+    ts.add_argument("--out", type=Path, default=DEFAULT_CHECKPOINT, help="checkpoint file")
+    es = sub.add_parser("eval-shell", help="exit-depth error and Chamfer distance of shells "
+                                           "against the oracle on held-out objects",
+                        description="Score the checkpoint's UNet, and two reference "
+                                    "predictors, against exact shells of held-out objects.",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    es.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT, help="checkpoint")
+    es.add_argument("--set", dest="set_name", choices=("ycb-like", "synthetic"),
+                    default="ycb-like", help="object set (its test split)")
+    es.add_argument("--objects", type=int, default=30, help="objects")
+    es.add_argument("--views", type=int, default=4, help="views per object")
     return p
 
 
@@ -99,6 +145,22 @@ def _handle(args: argparse.Namespace) -> int:
     elif args.command == "tasks":
         cfg = TaskBenchConfig(episodes=args.episodes, attempts=args.attempts, sheets=args.sheets)
         print(format_task_timings(run_task_bench(cfg)))
+    elif args.command == "train-shell":
+        data = ShellDataConfig(objects=args.objects, views=args.views, seed=args.seed)
+        cfg = ShellTrainConfig(steps=args.steps, batch=args.batch, seed=args.seed, data=data)
+        s = run_train_shell(cfg, args.out)
+        print(f"trained on {s['samples']} shells of {s['objects']} synthetic objects in "
+              f"{s['seconds']:.0f} s; loss {1000 * s['loss_first_m']:.2f} -> "
+              f"{1000 * s['loss_last_m']:.2f} mm (mean thickness error, first and last 5% of "
+              f"steps); checkpoint {s['out']}")
+    elif args.command == "eval-shell":
+        data = ShellDataConfig(set_name=args.set_name, split="test", objects=args.objects,
+                               views=args.views, seed=1)
+        print(format_scores(run_eval_shell(args.checkpoint, data), data))
+    elif args.command == "grasps":
+        cfg = GraspBenchConfig(objects=args.objects, per_object=args.per_object, seed=args.seed,
+                               shell=args.shell, checkpoint=args.checkpoint)
+        print(format_grasp_trials(run_grasp_bench(cfg)))
     elif args.command == "perf":
         cfg = PerfBenchConfig(task=args.task, n=args.n, workers=args.workers,
                               loader_workers=args.loader_workers, epochs=args.epochs)

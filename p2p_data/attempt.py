@@ -237,29 +237,49 @@ def execute(env: SimEnv, gripper: Gripper, obj: int, attempt: Attempt, cfg: Atte
 
 
 def _execute(run: _Run, attempt: Attempt, workspace: Workspace) -> Execution:
-    cfg, gripper = run.cfg, run.gripper
-    outside = ~workspace.contains(path_positions(attempt, cfg))
+    outside = ~workspace.contains(path_positions(attempt, run.cfg))
     if outside.any():
         return Execution("unreachable", f"{int(outside.sum())} path poses outside the workspace")
-    for T in _line(attempt.T_pick, attempt.T_pick[:3, 2], cfg.approach, cfg.step):
+    failure = _pick(run, attempt.T_pick)
+    if failure:
+        return failure
+    return _place(run, attempt)
+
+
+def _pick(run: _Run, T_pick: np.ndarray) -> Execution | None:
+    """Approach, close and lift; a failed Execution, or None with the object held."""
+    cfg, gripper = run.cfg, run.gripper
+    for T in _line(T_pick, T_pick[:3, 2], cfg.approach, cfg.step):
         gripper.move(T, MAX_OPENING)
         hit = run.gripper_contact()
         if hit:
             return Execution("grasp_failed", f"approach hits body {hit[1]} ({hit[2]:.4f} m)")
     if gripper.close_on(run.obj) is None:
         return Execution("grasp_failed", "nothing between the jaws")
-    failure = _lift(run, attempt)
-    if failure:
-        return failure
-    return _place(run, attempt)
+    return _lift(run, T_pick)
 
 
-def _lift(run: _Run, attempt: Attempt) -> Execution | None:
+def pick_and_lift(env: SimEnv, gripper: Gripper, obj: int, T_pick: np.ndarray,
+                  cfg: AttemptConfig) -> Execution:
+    """Only the picking part of an attempt: approach, close, lift by ``cfg.lift`` and check
+    for slip. ``failure`` None means the object was lifted and held; the gripper then
+    releases it and is parked."""
+    run = _Run(env, gripper, obj, cfg)
+    try:
+        return _pick(run, T_pick) or Execution(None, "lifted")
+    finally:
+        if run.constraint is not None:
+            env.client.removeConstraint(run.constraint)
+        run.restore_filters()
+        gripper.park()
+
+
+def _lift(run: _Run, T_pick: np.ndarray) -> Execution | None:
     cfg, env, gripper = run.cfg, run.env, run.gripper
     T_G_obj0 = invert_transform(gripper.T_world_G) @ env.pose(run.obj)
     run.grasp()
     for i in range(1, cfg.lift_steps + 1):
-        T = attempt.T_pick.copy()
+        T = T_pick.copy()
         T[2, 3] += cfg.lift * i / cfg.lift_steps
         gripper.move(T)
         env.step()

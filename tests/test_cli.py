@@ -96,3 +96,22 @@ def test_bench_perf_smoke(capsys):
     out = capsys.readouterr().out
     assert "speed-up" in out and "per episode on disk" in out
     assert "EpisodeDataset, DataLoader(0 workers)" in out
+
+
+def test_bench_shell_train_then_eval_smoke(capsys, tmp_path):
+    ckpt = tmp_path / "shell.pt"
+    assert bench_main(["train-shell", "--objects", "2", "--views", "1", "--steps", "3",
+                       "--batch", "2", "--out", str(ckpt)]) == 0
+    assert "trained on 2 shells of 2 synthetic objects" in capsys.readouterr().out
+    assert bench_main(["eval-shell", "--checkpoint", str(ckpt), "--objects", "2",
+                       "--views", "1"]) == 0
+    rows = {line.split()[0] for line in capsys.readouterr().out.splitlines()[2:]}
+    assert rows == {"unet", "entry", "mean-thickness"}
+    assert bench_main(["eval-shell", "--checkpoint", str(tmp_path / "none.pt")]) == 2
+
+
+def test_bench_grasps_smoke(capsys):
+    assert bench_main(["grasps", "--objects", "1", "--per-object", "1"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0].split()[:3] == ["set", "objects", "trials"]
+    assert {line.split()[0] for line in out.splitlines()[1:3]} == {"synthetic", "ycb-like"}
