@@ -16,6 +16,12 @@ from p2p_bench.assets_bench import (
 from p2p_bench.grasp_bench import GraspBenchConfig, format_grasp_trials, run_grasp_bench
 from p2p_bench.perf_bench import PerfBenchConfig, format_perf, run_perf_bench
 from p2p_bench.render_bench import RenderBenchConfig, format_timings, run_render_bench
+from p2p_bench.scenes_bench import (
+    BACKENDS,
+    ScenesBenchConfig,
+    format_scene_scores,
+    run_scenes_bench,
+)
 from p2p_bench.shell_bench import (
     DEFAULT_CHECKPOINT,
     format_scores,
@@ -128,6 +134,18 @@ def build_parser() -> argparse.ArgumentParser:
                     default="ycb-like", help="object set (its test split)")
     es.add_argument("--objects", type=int, default=30, help="objects")
     es.add_argument("--views", type=int, default=4, help="views per object")
+    scd = ScenesBenchConfig()
+    sc = sub.add_parser("scenes", help="depth error of scene representations along insertion "
+                                       "directions, against the oracle; fit + render time",
+                        description="Fit each backend to the 24 captures of N test scenes per "
+                                    "task, render 16 held-out insertion views, compare with "
+                                    "the simulator's render.",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    sc.add_argument("--episodes", type=int, default=scd.episodes, help="scenes per task")
+    sc.add_argument("--backends", nargs="+", choices=sorted(BACKENDS),
+                    default=list(scd.backends), help="backends to score")
+    sc.add_argument("--nerf-seconds", type=float, default=scd.nerf_seconds,
+                    help="NeRF fitting budget per scene (s)")
     return p
 
 
@@ -145,6 +163,10 @@ def _handle(args: argparse.Namespace) -> int:
     elif args.command == "tasks":
         cfg = TaskBenchConfig(episodes=args.episodes, attempts=args.attempts, sheets=args.sheets)
         print(format_task_timings(run_task_bench(cfg)))
+    elif args.command == "scenes":
+        cfg = ScenesBenchConfig(episodes=args.episodes, backends=tuple(args.backends),
+                                nerf_seconds=args.nerf_seconds)
+        print(format_scene_scores(run_scenes_bench(cfg)))
     elif args.command == "train-shell":
         data = ShellDataConfig(objects=args.objects, views=args.views, seed=args.seed)
         cfg = ShellTrainConfig(steps=args.steps, batch=args.batch, seed=args.seed, data=data)

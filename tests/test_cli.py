@@ -115,3 +115,11 @@ def test_bench_grasps_smoke(capsys):
     out = capsys.readouterr().out
     assert out.splitlines()[0].split()[:3] == ["set", "objects", "trials"]
     assert {line.split()[0] for line in out.splitlines()[1:3]} == {"synthetic", "ycb-like"}
+
+
+def test_bench_scenes_smoke(capsys):
+    assert bench_main(["scenes", "--episodes", "1", "--backends", "tsdf"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split()[:2] == ["task", "backend"]
+    rows = {tuple(line.split()[:2]) for line in lines[1:] if line[:1].isalpha()}
+    assert rows == {("shelf", "tsdf"), ("block-insertion", "tsdf")}

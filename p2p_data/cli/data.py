@@ -8,7 +8,11 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
+from p2p_data.captures import CaptureSet
 from p2p_data.cli.common import run
+from p2p_data.errors import UserError
 from p2p_data.inspection import format_info, store_info, verify_store
 
 PROG = "p2p-data"
@@ -28,6 +32,13 @@ def build_parser() -> argparse.ArgumentParser:
                                         "array's CRC-32 with its commit marker. Exit 0 when "
                                         "sound, 1 naming each bad episode otherwise.")
     verify.add_argument("path", type=Path, help="store folder written by p2p-gen")
+    export = sub.add_parser("export", help="write an episode's captures as transforms.json",
+                            description="Write one episode's captures as a nerfstudio / "
+                                        "instant-ngp transforms.json folder (RGB PNGs, depth "
+                                        "PNGs in mm, OpenGL camera-to-world poses).")
+    export.add_argument("path", type=Path, help="store folder written by p2p-gen")
+    export.add_argument("--episode", type=int, default=0, help="committed episode number")
+    export.add_argument("--out", type=Path, required=True, help="output folder")
     return p
 
 
@@ -44,7 +55,26 @@ def _verify(path: Path) -> int:
     return 0 if report.ok else 1
 
 
+def _export(path: Path, episode: int, out: Path) -> int:
+    from p2p_data.dataset import EpisodeDataset  # torch: only for this command
+    from p2p_data.transforms_json import export_captures
+
+    ds = EpisodeDataset(path, keys=["captures/rgb", "captures/depth", "captures/T_world_cam"])
+    if not 0 <= episode < len(ds):
+        raise UserError(f"{path}: episode {episode} out of range ({len(ds)} committed)")
+    item = ds[episode]
+    cap = ds.config.capture
+    captures = CaptureSet(rgb=item["captures/rgb"].numpy(), depth=item["captures/depth"].numpy(),
+                          seg=np.zeros(item["captures/depth"].shape, np.int32),
+                          intrinsics=cap.intrinsics, T_world_cam=item["captures/T_world_cam"]
+                          .numpy(), near=cap.near, far=cap.far, renderer=ds.config.renderer)
+    print(f"wrote {export_captures(captures, out)}")
+    return 0
+
+
 def _handle(args: argparse.Namespace) -> int:
+    if args.command == "export":
+        return _export(args.path, args.episode, args.out)
     if args.command == "info":
         info = store_info(args.path)
         print(json.dumps(info, indent=2) if args.json else format_info(info))
