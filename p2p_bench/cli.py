@@ -14,6 +14,7 @@ from p2p_bench.assets_bench import (
     run_asset_bench,
 )
 from p2p_bench.grasp_bench import GraspBenchConfig, format_grasp_trials, run_grasp_bench
+from p2p_bench.latency_bench import format_latency, run_latency_bench
 from p2p_bench.perf_bench import PerfBenchConfig, format_perf, run_perf_bench
 from p2p_bench.render_bench import RenderBenchConfig, format_timings, run_render_bench
 from p2p_bench.scenes_bench import (
@@ -146,6 +147,14 @@ def build_parser() -> argparse.ArgumentParser:
                     default=list(scd.backends), help="backends to score")
     sc.add_argument("--nerf-seconds", type=float, default=scd.nerf_seconds,
                     help="NeRF fitting budget per scene (s)")
+    la = sub.add_parser("latency", help="Pick2Place decision latency: 16 views x 72 "
+                                         "orientations scored at once",
+                        description="Time the affordance model scoring every (view, "
+                                    "orientation) pair at the default resolution, by stage, "
+                                    "with peak memory.",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    la.add_argument("--views", type=int, default=16, help="insertion views")
+    la.add_argument("--orientations", type=int, default=72, help="object orientations")
     return p
 
 
@@ -163,6 +172,8 @@ def _handle(args: argparse.Namespace) -> int:
     elif args.command == "tasks":
         cfg = TaskBenchConfig(episodes=args.episodes, attempts=args.attempts, sheets=args.sheets)
         print(format_task_timings(run_task_bench(cfg)))
+    elif args.command == "latency":
+        print(format_latency(run_latency_bench(args.views, args.orientations)))
     elif args.command == "scenes":
         cfg = ScenesBenchConfig(episodes=args.episodes, backends=tuple(args.backends),
                                 nerf_seconds=args.nerf_seconds)

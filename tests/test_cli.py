@@ -123,3 +123,10 @@ def test_bench_scenes_smoke(capsys):
     assert lines[0].split()[:2] == ["task", "backend"]
     rows = {tuple(line.split()[:2]) for line in lines[1:] if line[:1].isalpha()}
     assert rows == {("shelf", "tsdf"), ("block-insertion", "tsdf")}
+
+
+def test_bench_latency_smoke(capsys):
+    assert bench_main(["latency", "--views", "2", "--orientations", "3"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("scoring 2 views x 3 orientations (6 maps)")
+    assert "object encoder" in out and "peak RSS" in out
