@@ -1,0 +1,95 @@
+"""The Pick2Place policy: score every (grasp, insertion direction) pair, rank the placements.
+
+For an episode: K grasps on the object's shell (:mod:`p2p_models.grasps`), the object's TSDF
+(:mod:`p2p_models.tsdf`, in the object view's camera axes) and V insertion views (depth
+rendered along each direction ``d``, :mod:`p2p_models.scene_views`). Each grasp fixes how the
+object looks in every insertion view (:func:`p2p_models.conversion.tsdf_rotation`), so the
+TSDF is rotated and encoded once per grasp and each view once; the model scores all V x K
+pairs at once, and every pixel of every map is a candidate placement ``(u, v, R_object,
+a_insert)``.
+
+:func:`rank_placements` returns the ``top`` best candidates as full placements (T_pick,
+a_insert, T_place, the placed object pose), best first; :func:`best_feasible` takes the
+first that a constraint accepts (the limited-workspace ball, reachability): the diversity of
+solutions is the paper's point.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from p2p_data.camera import Intrinsics
+from p2p_models.affordance import AffordanceModel
+from p2p_models.conversion import M_GV, object_rotation, place_from_pixel, tsdf_rotation
+from p2p_models.grasps import Grasp
+from p2p_models.tsdf import ObjectTSDF, rotate_tsdf
+
+
+@dataclass(frozen=True, eq=False)
+class Placement:
+    """One candidate: its logit, which view and grasp, the pixel (u, v), and the action."""
+
+    score: float
+    view: int
+    grasp: int
+    uv: tuple[int, int]
+    a_insert: np.ndarray
+    R_object: np.ndarray
+    T_pick: np.ndarray
+    T_place: np.ndarray
+    T_world_O: np.ndarray
+    """The object's volume frame (:mod:`p2p_models.tsdf`) once placed."""
+
+
+def grasp_tsdfs(tsdf: ObjectTSDF, grasps: Sequence[Grasp], R_world_C: np.ndarray
+                ) -> torch.Tensor:
+    """(K, R, R, R): the TSDF as each grasp makes it look in any insertion view."""
+    rots = np.stack([tsdf_rotation(g.T_world_G[:3, :3], R_world_C) for g in grasps])
+    return rotate_tsdf(torch.from_numpy(tsdf.values),
+                       torch.from_numpy(rots).float())
+
+
+@torch.no_grad()
+def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarray,
+                    intr: Intrinsics, grasps: Sequence[Grasp], tsdf: ObjectTSDF,
+                    T_world_C: np.ndarray, top: int = 100, clearance: float = 0.005
+                    ) -> list[Placement]:
+    """The ``top`` best placements over ``depths`` (V, H, W) (m) rendered from ``views``
+    (V, 4, 4) ``T_world_V``, for ``grasps`` on the object whose TSDF is ``tsdf``, captured by
+    the object view at ``T_world_C``."""
+    if not grasps:
+        return []
+    scores = model.scores(torch.as_tensor(depths, dtype=torch.float32),
+                          grasp_tsdfs(tsdf, grasps, T_world_C[:3, :3]))
+    flat = scores.flatten()
+    valid = torch.as_tensor(depths > 0)[:, None].expand_as(scores).flatten()
+    flat = torch.where(valid, flat, torch.full_like(flat, -torch.inf))
+    order = torch.argsort(flat, descending=True)[:top]
+    v_n, k_n, h, w = scores.shape
+    T_world_O0 = T_world_C @ tsdf.T_cam_O
+    inside = tsdf.inside_points()
+    out = []
+    for idx in order.tolist():
+        if not np.isfinite(float(flat[idx])):
+            break
+        vi, rest = divmod(idx, k_n * h * w)
+        gi, pix = divmod(rest, h * w)
+        y, x = divmod(pix, w)
+        T_pick = grasps[gi].T_world_G
+        T_place, T_world_O = place_from_pixel((x, y), float(depths[vi, y, x]), intr, views[vi],
+                                              T_pick, T_world_O0, inside, clearance)
+        R_insert = views[vi][:3, :3] @ M_GV.T
+        out.append(Placement(float(flat[idx]), vi, gi, (x, y), views[vi][:3, 2].copy(),
+                             object_rotation(T_pick[:3, :3], R_insert), T_pick, T_place,
+                             T_world_O))
+    return out
+
+
+def best_feasible(placements: Sequence[Placement],
+                  feasible: Callable[[Placement], bool]) -> Placement | None:
+    """The highest-scoring placement that ``feasible`` accepts, or None."""
+    return next((p for p in placements if feasible(p)), None)
