@@ -69,7 +69,7 @@ def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarra
     valid = torch.as_tensor(depths > 0)[:, None].expand_as(scores).flatten()
     flat = torch.where(valid, flat, torch.full_like(flat, -torch.inf))
     order = torch.argsort(flat, descending=True)[:top]
-    v_n, k_n, h, w = scores.shape
+    _, k_n, h, w = scores.shape
     T_world_O0 = T_world_C @ tsdf.T_cam_O
     inside = tsdf.inside_points()
     out = []
