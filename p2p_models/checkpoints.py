@@ -1,0 +1,71 @@
+"""Checkpoints of the affordance model: weights, config, seeds and the data's identity.
+
+One ``torch.save`` file holding ``kind`` ("p2p-affordance"), the weights, the model config,
+the training seeds and any training config (JSON-ready dicts), the package version, and the
+identity of each dataset trained on: its path, ``config_sha256`` (the store's identity,
+:mod:`p2p_data.store`) and the number of committed episodes used, so a result can be traced
+to exactly the data that made it. Loading checks the kind and rebuilds the model from its
+config.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from p2p_data.config import from_dict, to_dict
+from p2p_data.errors import UserError
+from p2p_data.store import committed_episodes, open_store
+from p2p_data.version import package_version
+from p2p_models.affordance import AffordanceConfig, AffordanceModel
+
+KIND = "p2p-affordance"
+
+
+@dataclass(frozen=True)
+class DatasetIdentity:
+    """Which store, made with which config, and how many of its episodes."""
+
+    path: str
+    config_sha256: str
+    episodes: int
+
+    @classmethod
+    def of(cls, path: Path) -> DatasetIdentity:
+        store = open_store(Path(path), mode="r")
+        return cls(str(store.path), store.attrs["config_sha256"],
+                   len(committed_episodes(store)))
+
+
+def save_affordance(path: Path, model: AffordanceModel, seeds: dict[str, int],
+                    datasets: list[DatasetIdentity], training: dict[str, Any] | None = None,
+                    metrics: dict[str, Any] | None = None) -> None:
+    """Write a checkpoint (module docstring)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({"kind": KIND, "state_dict": model.state_dict(), "config": to_dict(model.cfg),
+                "seeds": dict(seeds), "datasets": [to_dict(d) for d in datasets],
+                "training": training or {}, "metrics": metrics or {},
+                "package_version": package_version()}, path)
+
+
+def load_affordance(path: Path) -> tuple[AffordanceModel, dict[str, Any]]:
+    """The model (eval mode) and the checkpoint's other contents."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"{path}: no affordance checkpoint there")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise UserError(f"{path} is not a readable checkpoint ({type(exc).__name__}: {exc})"
+                        ) from exc
+    if not isinstance(ckpt, dict) or ckpt.get("kind") != KIND:
+        raise UserError(f"{path} is not an affordance checkpoint (kind "
+                        f"{ckpt.get('kind') if isinstance(ckpt, dict) else None!r})")
+    model = AffordanceModel(from_dict(AffordanceConfig, ckpt["config"]))
+    model.load_state_dict(ckpt["state_dict"])
+    ckpt["datasets"] = [from_dict(DatasetIdentity, d) for d in ckpt["datasets"]]
+    return model.eval(), ckpt
