@@ -9,11 +9,11 @@ the split into its stages, and the process's peak resident memory.
 from __future__ import annotations
 
 import resource
-import time
 from dataclasses import dataclass
 
 import torch
 
+from p2p_bench.timing import best_of
 from p2p_models.affordance import AffordanceModel, view_inputs
 
 
@@ -26,15 +26,6 @@ class LatencyResult:
     peak_rss_mib: float
 
 
-def _timed(fn, repeats: int) -> tuple[float, object]:
-    best, out = float("inf"), None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - start)
-    return best, out
-
-
 @torch.no_grad()
 def run_latency_bench(views: int = 16, orientations: int = 72, height: int = 120,
                       width: int = 160, repeats: int = 3, seed: int = 0) -> LatencyResult:
@@ -45,12 +36,12 @@ def run_latency_bench(views: int = 16, orientations: int = 72, height: int = 120
     depth = torch.rand(views, height, width, generator=gen) + 0.5
     tsdfs = torch.rand(orientations, 32, 32, 32, generator=gen) * 2 - 1
     model.scores(depth[:1], tsdfs[:1])  # warm-up
-    total, _ = _timed(lambda: model.scores(depth, tsdfs), repeats)
-    t_view, feats = _timed(lambda: model.view(view_inputs(depth, model.cfg.depth_unit)), repeats)
-    t_obj, kernels = _timed(lambda: model.object(tsdfs), repeats)
-    t_corr, corr = _timed(lambda: model.correlate(feats, kernels), repeats)
+    total, _ = best_of(lambda: model.scores(depth, tsdfs), repeats)
+    t_view, feats = best_of(lambda: model.view(view_inputs(depth, model.cfg.depth_unit)), repeats)
+    t_obj, kernels = best_of(lambda: model.object(tsdfs), repeats)
+    t_corr, corr = best_of(lambda: model.correlate(feats, kernels), repeats)
     m = corr.shape[2]
-    t_dec, _ = _timed(lambda: model.decoder(corr.reshape(-1, m, *corr.shape[-2:])), repeats)
+    t_dec, _ = best_of(lambda: model.decoder(corr.reshape(-1, m, *corr.shape[-2:])), repeats)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return LatencyResult(views, orientations, total, {"view encoder": t_view,
                          "object encoder": t_obj, "correlation": t_corr,

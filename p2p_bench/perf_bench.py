@@ -17,7 +17,6 @@ Ratios within one run are what to compare; seconds differ between machines.
 from __future__ import annotations
 
 import tempfile
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +24,7 @@ from pathlib import Path
 import zarr
 from torch.utils.data import DataLoader
 
+from p2p_bench.timing import best_of
 from p2p_data.config import require
 from p2p_data.dataset import EpisodeDataset
 from p2p_data.gen_config import TASK_NAMES, GenConfig
@@ -68,12 +68,7 @@ class PerfResult:
 
 
 def _best_rate(items: int, run: Callable[[], None], repeats: int) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        best = min(best, time.perf_counter() - start)
-    return items / best
+    return items / best_of(run, repeats)[0]
 
 
 def _raw_pass(path: Path, indices: list[int], names: list[str], epochs: int) -> None:

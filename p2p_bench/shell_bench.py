@@ -27,6 +27,7 @@ from scipy.spatial import cKDTree
 from p2p_data.camera import Intrinsics
 from p2p_data.config import require
 from p2p_data.object_sets import object_names
+from p2p_models.shell import Shell
 from p2p_models.shell_data import ShellDataConfig, ShellSamples, make_samples
 from p2p_models.shell_net import (
     LearnedShell,
@@ -61,9 +62,8 @@ class ShellScore:
 
 def _points(entry: np.ndarray, exit_: np.ndarray, mask: np.ndarray, intr: Intrinsics
             ) -> np.ndarray:
-    v, u = np.nonzero(mask)
-    rays = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones(len(u))], 1)
-    return np.concatenate([rays * entry[v, u, None], rays * exit_[v, u, None]])
+    """Entry and exit points (camera frame) of one sample's shell, stacked."""
+    return np.concatenate(Shell(entry, exit_, mask, intr, np.eye(4)).points())
 
 
 def chamfer(a: np.ndarray, b: np.ndarray) -> float:

@@ -94,8 +94,8 @@ def _attempt_arrays(results: list[tuple[Attempt, Outcome]], n: int) -> dict[str,
     return out
 
 
-def _meta(scene: Scene, obs: Observation, results: list[tuple[Attempt, Outcome]],
-          renderer: str) -> dict[str, Any]:
+def _meta(obs: Observation, results: list[tuple[Attempt, Outcome]], renderer: str
+          ) -> dict[str, Any]:
     return {"bodies": [{"body": b.body, "kind": b.kind, "name": b.name} for b in obs.bodies],
             "task_state": obs.task_state, "renderer": renderer,
             "attempts": [{"reason": o.reason, "details": o.details} for _, o in results]}
@@ -113,7 +113,7 @@ def record_episode(cfg: GenConfig, index: int, library: ObjectLibrary | None = N
         arrays = {**_observation_arrays(obs), **_body_arrays(obs.bodies),
                   "episode/target_body": np.int32(scene.target), "episode/seed": np.int64(seed),
                   **_target_arrays(scene), **_attempt_arrays(results, cfg.attempts)}
-        meta = _meta(scene, obs, results, env.renderer)
+        meta = _meta(obs, results, env.renderer)
     return EpisodeRecord(index, seed, _conform(cfg, arrays), meta)
 
 

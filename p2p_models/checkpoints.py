@@ -52,19 +52,27 @@ def save_affordance(path: Path, model: AffordanceModel, seeds: dict[str, int],
                 "package_version": package_version()}, path)
 
 
-def load_affordance(path: Path) -> tuple[AffordanceModel, dict[str, Any]]:
-    """The model (eval mode) and the checkpoint's other contents."""
+def read_checkpoint(path: Path, kind: str, what: str, hint: str = "") -> dict[str, Any]:
+    """A ``torch.save`` dict of ``kind``; a one-line :class:`UserError` naming ``path`` if it
+    is missing, unreadable or of another kind (``hint``: how to make one)."""
     path = Path(path)
     if not path.is_file():
-        raise UserError(f"{path}: no affordance checkpoint there")
+        raise UserError(f"{path}: no {what} checkpoint there{hint}")
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:
         raise UserError(f"{path} is not a readable checkpoint ({type(exc).__name__}: {exc})"
                         ) from exc
-    if not isinstance(ckpt, dict) or ckpt.get("kind") != KIND:
-        raise UserError(f"{path} is not an affordance checkpoint (kind "
-                        f"{ckpt.get('kind') if isinstance(ckpt, dict) else None!r})")
+    found = ckpt.get("kind") if isinstance(ckpt, dict) else None
+    if found != kind:
+        raise UserError(f"{path} holds no {what} checkpoint: its kind is {found!r}, not "
+                        f"{kind!r}")
+    return ckpt
+
+
+def load_affordance(path: Path) -> tuple[AffordanceModel, dict[str, Any]]:
+    """The model (eval mode) and the checkpoint's other contents."""
+    ckpt = read_checkpoint(path, KIND, "affordance")
     model = AffordanceModel(from_dict(AffordanceConfig, ckpt["config"]))
     model.load_state_dict(ckpt["state_dict"])
     ckpt["datasets"] = [from_dict(DatasetIdentity, d) for d in ckpt["datasets"]]

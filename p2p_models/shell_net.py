@@ -27,8 +27,8 @@ from tqdm import tqdm
 
 from p2p_data.camera import Intrinsics
 from p2p_data.config import from_dict, require, to_dict
-from p2p_data.errors import UserError
 from p2p_data.version import package_version
+from p2p_models.checkpoints import read_checkpoint
 from p2p_models.shell_data import (
     DEPTH_SCALE,
     ShellDataConfig,
@@ -151,17 +151,8 @@ def save_checkpoint(path: Path, net: ShellUNet, cfg: ShellTrainConfig, losses: l
 
 def load_checkpoint(path: Path) -> tuple[ShellUNet, ShellTrainConfig, dict[str, Any]]:
     """The network (eval mode), its training config and the whole checkpoint dict."""
-    path = Path(path)
-    if not path.is_file():
-        raise UserError(f"{path}: no shell checkpoint there; make one with p2p-bench "
-                        f"train-shell")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:
-        raise UserError(f"{path} is not a readable checkpoint ({type(exc).__name__}: {exc})"
-                        ) from exc
-    if not isinstance(ckpt, dict) or ckpt.get("kind") != "p2p-shell-unet":
-        raise UserError(f"{path} is not a shell checkpoint (kind {ckpt.get('kind')!r})")
+    ckpt = read_checkpoint(path, "p2p-shell-unet", "shell", "; make one with p2p-bench "
+                           "train-shell")
     cfg = from_dict(ShellTrainConfig, ckpt["config"])
     net = ShellUNet(cfg.net)
     net.load_state_dict(ckpt["state_dict"])

@@ -28,5 +28,6 @@ def test_other_files_are_refused(tmp_path):
     with pytest.raises(UserError, match="no affordance checkpoint"):
         load_affordance(tmp_path / "none.pt")
     torch.save({"kind": "p2p-shell-unet"}, tmp_path / "shell.pt")
-    with pytest.raises(UserError, match="not an affordance checkpoint"):
+    with pytest.raises(UserError, match="holds no affordance checkpoint: its kind is "
+                                        "'p2p-shell-unet'"):
         load_affordance(tmp_path / "shell.pt")
