@@ -13,6 +13,7 @@ from p2p_bench.assets_bench import (
     format_asset_timings,
     run_asset_bench,
 )
+from p2p_bench.evaluation import EvalConfig, evaluate, summarise
 from p2p_bench.grasp_bench import GraspBenchConfig, format_grasp_trials, run_grasp_bench
 from p2p_bench.latency_bench import format_latency, run_latency_bench
 from p2p_bench.perf_bench import PerfBenchConfig, format_perf, run_perf_bench
@@ -30,7 +31,9 @@ from p2p_bench.shell_bench import (
     run_train_shell,
 )
 from p2p_bench.tasks_bench import TaskBenchConfig, format_task_timings, run_task_bench
+from p2p_bench.training import TrainRunConfig, train_pick2place
 from p2p_data.cli.common import run
+from p2p_models.affordance_training import AffordanceTrainConfig
 from p2p_models.shell_data import ShellDataConfig
 from p2p_models.shell_net import ShellTrainConfig
 
@@ -155,7 +158,76 @@ def build_parser() -> argparse.ArgumentParser:
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     la.add_argument("--views", type=int, default=16, help="insertion views")
     la.add_argument("--orientations", type=int, default=72, help="object orientations")
+    _add_train(sub)
+    _add_evaluate(sub)
     return p
+
+
+def _add_train(sub: argparse._SubParsersAction) -> None:
+    d, o = TrainRunConfig(data=("x",)), AffordanceTrainConfig()
+    tr = sub.add_parser("train", help="train Pick2Place from stored demos or attempts, and/or "
+                                      "by online trial and error; writes a checkpoint",
+                        description="Label stored episodes (block insertion: behaviour "
+                                    "cloning from the demonstrations; shelf: the stored "
+                                    "attempts and their sparse reward), train the affordance "
+                                    "model, optionally continue with epsilon-greedy trial and "
+                                    "error in the simulator, and write the checkpoint.",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    tr.add_argument("--method", choices=("pick2place",), default="pick2place")
+    tr.add_argument("--task", choices=("block-insertion", "shelf"), default=d.task)
+    tr.add_argument("--data", type=Path, nargs="*", default=[], metavar="STORE",
+                    help="episode stores made by p2p-gen")
+    tr.add_argument("--episodes", type=int, default=d.episodes,
+                    help="first N committed episodes per store (the number of demos); -1 all")
+    tr.add_argument("--steps", type=int, default=o.steps, help="optimiser steps on stored data")
+    tr.add_argument("--batch", type=int, default=o.batch, help="labelled maps per step")
+    tr.add_argument("--lr", type=float, default=o.lr, help="Adam learning rate")
+    tr.add_argument("--seed", type=int, default=d.seed, help="training seed")
+    tr.add_argument("--online", type=int, default=0, metavar="N",
+                    help="episodes of online trial and error after the stored data")
+    tr.add_argument("--setting", default=d.online_setting,
+                    help="task setting of the online episodes (shelf: full|limited)")
+    tr.add_argument("--epsilon", type=float, default=d.epsilon, help="exploration rate online")
+    tr.add_argument("--updates", type=int, default=d.updates_per_episode,
+                    help="optimiser steps after each online episode")
+    tr.add_argument("--out", type=Path, required=True, help="checkpoint file to write")
+    tr.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+def _add_evaluate(sub: argparse._SubParsersAction) -> None:
+    d = EvalConfig()
+    ev = sub.add_parser("evaluate", help="run a checkpoint on fixed test seeds; one CSV row "
+                                         "per episode",
+                        description="Build each test episode from its seed, let the policy "
+                                    "choose a placement, execute it in the simulator; write "
+                                    "one row per episode and print the success rate.",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    ev.add_argument("--method", choices=("pick2place",), default=d.method)
+    ev.add_argument("--task", choices=("block-insertion", "shelf"), default=d.task)
+    ev.add_argument("--setting", default=d.setting,
+                    help="block: id|ood; shelf: full|limited (default: the task's first)")
+    ev.add_argument("--episodes", type=int, default=d.episodes, help="test episodes")
+    ev.add_argument("--seed", type=int, default=d.seed, help="base seed of the test split")
+    ev.add_argument("--checkpoint", type=Path, required=True, help="made by p2p-bench train")
+    ev.add_argument("--out", type=Path, required=True, help="CSV of per-episode results")
+    ev.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+def _train(args: argparse.Namespace) -> None:
+    optim = AffordanceTrainConfig(steps=args.steps, batch=args.batch, lr=args.lr)
+    cfg = TrainRunConfig(task=args.task, data=tuple(str(p) for p in args.data),
+                         episodes=args.episodes, seed=args.seed, optim=optim,
+                         online_episodes=args.online, online_setting=args.setting,
+                         epsilon=args.epsilon, updates_per_episode=args.updates)
+    m = train_pick2place(cfg, args.out, progress=not args.no_progress)
+    loss = ("no offline steps" if m["first_loss"] is None
+            else f"loss {m['first_loss']:.3f} -> {m['final_loss']:.3f}")
+    online = m["online"]
+    extra = (f"; online {online['successes']}/{online['episodes']} successes"
+             if online else "")
+    print(f"{m['samples']} labelled maps from {m['episodes']} stored episodes "
+          f"({m['failed_demos']} failed demos, {m['unlabelled']} without a label); {loss}"
+          f"{extra}; {m['seconds']:.0f} s; checkpoint {args.out}")
 
 
 def _handle(args: argparse.Namespace) -> int:
@@ -194,6 +266,14 @@ def _handle(args: argparse.Namespace) -> int:
         cfg = GraspBenchConfig(objects=args.objects, per_object=args.per_object, seed=args.seed,
                                shell=args.shell, checkpoint=args.checkpoint)
         print(format_grasp_trials(run_grasp_bench(cfg)))
+    elif args.command == "train":
+        _train(args)
+    elif args.command == "evaluate":
+        cfg = EvalConfig(task=args.task, setting=args.setting, episodes=args.episodes,
+                         seed=args.seed, method=args.method)
+        rows = evaluate(cfg, args.checkpoint, args.out, progress=not args.no_progress)
+        print(f"{args.method} on {cfg.task} {cfg.gen_config().setting}: {summarise(rows)}; "
+              f"rows {args.out}")
     elif args.command == "perf":
         cfg = PerfBenchConfig(task=args.task, n=args.n, workers=args.workers,
                               loader_workers=args.loader_workers, epochs=args.epochs)

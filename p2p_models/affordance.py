@@ -115,11 +115,13 @@ class AffordanceModel(nn.Module):
         out = out[..., :feats.shape[-2], :feats.shape[-1]]
         return out.reshape(feats.shape[0], o, m, *out.shape[-2:]) / (c * kh * kw) ** 0.5
 
-    def scores(self, depth: torch.Tensor, tsdfs: torch.Tensor) -> torch.Tensor:
-        """Logits (V, O, H, W) for V views (V, H, W) (m) and O rotated TSDFs (O, R, R, R)."""
+    def scores(self, depth: torch.Tensor, tsdfs: torch.Tensor | None = None,
+               kernels: torch.Tensor | None = None) -> torch.Tensor:
+        """Logits (V, O, H, W) for V views (V, H, W) (m) and O rotated TSDFs (O, R, R, R),
+        or their ``kernels`` (``self.object(tsdfs)``) when already encoded."""
         v, h, w = depth.shape
         feats = self.view(view_inputs(depth, self.cfg.depth_unit))
-        corr = self.correlate(feats, self.object(tsdfs))
+        corr = self.correlate(feats, kernels if kernels is not None else self.object(tsdfs))
         o, m = corr.shape[1], corr.shape[2]
         logits = self.decoder(corr.reshape(v * o, m, *corr.shape[-2:]))
         up = nn.functional.interpolate(logits, size=(h, w), mode="bilinear",

@@ -22,8 +22,10 @@ Conventions, as the paper:
   the grasp only, not on ``d``, because the gripper and the view turn together. This is the
   rotation :func:`p2p_models.tsdf.rotate_tsdf` applies.
 * Placement from a pixel: the ray through pixel (u, v) of view V hits the scene at depth
-  ``D(u, v)``; the volume centre goes to that point, raised along world Z so the object's
-  lowest point is ``clearance`` above it (:func:`place_from_pixel`).
+  ``D(u, v)``; the insertion ends there: the volume centre goes to that point, backed off
+  along ``-a_insert`` until the object's foremost point along ``a_insert`` is ``clearance``
+  short of it (:func:`place_from_pixel`). Looking straight down, that rests the object
+  ``clearance`` above the surface; into a tilted slot, it seats the object along the slot.
 * ``f_p`` (:func:`pick_from_place`): ``T_pick = T_object^-1 T_place`` with ``T_object =
   T_world_O T_world_O0^-1``; its rotation is the one fixed by ``R_object`` and ``a_insert``.
 """
@@ -63,10 +65,11 @@ def tsdf_rotation(R_pick: np.ndarray, R_world_C: np.ndarray) -> np.ndarray:
     return M_GV.T @ np.asarray(R_pick).T @ np.asarray(R_world_C)
 
 
-def lowest_offset(points_O: np.ndarray, R_world_O: np.ndarray) -> float:
-    """Height (m) of the lowest of ``points_O`` (N, 3) (object frame O, e.g. the TSDF's
-    occupied voxels) below the origin, once the object has world rotation ``R_world_O``."""
-    return float(-(np.asarray(points_O) @ np.asarray(R_world_O).T)[:, 2].min())
+def forward_extent(points_O: np.ndarray, R_world_O: np.ndarray, d: Sequence[float]) -> float:
+    """How far (m) the foremost of ``points_O`` (N, 3) (object frame O, e.g. the TSDF's
+    occupied voxels) lies ahead of the origin along the unit direction ``d`` (world), once
+    the object has world rotation ``R_world_O``."""
+    return float((np.asarray(points_O) @ np.asarray(R_world_O).T @ np.asarray(d)).max())
 
 
 def place_from_pixel(uv: Sequence[float], depth: float, intr: Intrinsics,
@@ -76,14 +79,15 @@ def place_from_pixel(uv: Sequence[float], depth: float, intr: Intrinsics,
     """``(T_place, T_world_O)`` for placing at pixel ``uv`` = (u, v) of view ``T_world_V``,
     whose rendered depth there is ``depth`` (m), with the grasp ``T_pick`` on the object
     whose volume frame was ``T_world_O0`` at the grasp; ``points_O`` (N, 3) the object's
-    occupied points in O, for the Z offset. The view's z axis is the insertion direction."""
+    occupied points in O, for the back-off. The view's z axis is the insertion direction."""
     u, v = float(uv[0]), float(uv[1])
     ray = np.array([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, 1.0])
     hit = T_world_V[:3, :3] @ (depth * ray) + T_world_V[:3, 3]
     R_insert = T_world_V[:3, :3] @ M_GV.T
     T_G_O = invert_transform(T_pick) @ T_world_O0
     R_world_O = R_insert @ T_G_O[:3, :3]
-    centre = hit + np.array([0.0, 0.0, lowest_offset(points_O, R_world_O) + clearance])
+    d = T_world_V[:3, 2]
+    centre = hit - (forward_extent(points_O, R_world_O, d) + clearance) * d
     T_world_O = make_transform(R_world_O, centre)
     return T_world_O @ invert_transform(T_G_O), T_world_O
 

@@ -53,37 +53,49 @@ def grasp_tsdfs(tsdf: ObjectTSDF, grasps: Sequence[Grasp], R_world_C: np.ndarray
                        torch.from_numpy(rots).float())
 
 
+def _top_pixels(model: AffordanceModel, depths: np.ndarray, kernels: torch.Tensor, top: int,
+                chunk: int) -> list[tuple[float, int, int, int, int]]:
+    """The ``top`` best (logit, view, grasp, u, v) over all maps, ``chunk`` views at a time."""
+    best: list[tuple[float, int, int, int, int]] = []
+    for v0 in range(0, len(depths), chunk):
+        d = torch.as_tensor(depths[v0:v0 + chunk], dtype=torch.float32)
+        scores = model.scores(d, kernels=kernels)
+        scores = torch.where((d > 0)[:, None], scores, torch.full_like(scores, -torch.inf))
+        vals, idx = torch.topk(scores.flatten(), min(top, scores.numel()))
+        _, k_n, h, w = scores.shape
+        for val, i in zip(vals.tolist(), idx.tolist(), strict=True):
+            if not np.isfinite(val):
+                break
+            vi, rest = divmod(i, k_n * h * w)
+            gi, pix = divmod(rest, h * w)
+            y, x = divmod(pix, w)
+            best.append((val, v0 + vi, gi, x, y))
+    return sorted(best, key=lambda t: -t[0])[:top]
+
+
 @torch.no_grad()
 def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarray,
                     intr: Intrinsics, grasps: Sequence[Grasp], tsdf: ObjectTSDF,
-                    T_world_C: np.ndarray, top: int = 100, clearance: float = 0.005
+                    T_world_C: np.ndarray, top: int = 100, clearance: float = 0.005,
+                    volumes: torch.Tensor | None = None, chunk: int = 16
                     ) -> list[Placement]:
     """The ``top`` best placements over ``depths`` (V, H, W) (m) rendered from ``views``
     (V, 4, 4) ``T_world_V``, for ``grasps`` on the object whose TSDF is ``tsdf``, captured by
-    the object view at ``T_world_C``."""
+    the object view at ``T_world_C``; ``volumes`` the grasps' rotated TSDFs if already made.
+    Each grasp's TSDF is encoded once; views are scored ``chunk`` at a time."""
     if not grasps:
         return []
-    scores = model.scores(torch.as_tensor(depths, dtype=torch.float32),
-                          grasp_tsdfs(tsdf, grasps, T_world_C[:3, :3]))
-    flat = scores.flatten()
-    valid = torch.as_tensor(depths > 0)[:, None].expand_as(scores).flatten()
-    flat = torch.where(valid, flat, torch.full_like(flat, -torch.inf))
-    order = torch.argsort(flat, descending=True)[:top]
-    _, k_n, h, w = scores.shape
+    vols = volumes if volumes is not None else grasp_tsdfs(tsdf, grasps, T_world_C[:3, :3])
+    kernels = model.object(vols)
     T_world_O0 = T_world_C @ tsdf.T_cam_O
     inside = tsdf.inside_points()
     out = []
-    for idx in order.tolist():
-        if not np.isfinite(float(flat[idx])):
-            break
-        vi, rest = divmod(idx, k_n * h * w)
-        gi, pix = divmod(rest, h * w)
-        y, x = divmod(pix, w)
+    for val, vi, gi, x, y in _top_pixels(model, depths, kernels, top, chunk):
         T_pick = grasps[gi].T_world_G
         T_place, T_world_O = place_from_pixel((x, y), float(depths[vi, y, x]), intr, views[vi],
                                               T_pick, T_world_O0, inside, clearance)
         R_insert = views[vi][:3, :3] @ M_GV.T
-        out.append(Placement(float(flat[idx]), vi, gi, (x, y), views[vi][:3, 2].copy(),
+        out.append(Placement(val, vi, gi, (x, y), views[vi][:3, 2].copy(),
                              object_rotation(T_pick[:3, :3], R_insert), T_pick, T_place,
                              T_world_O))
     return out

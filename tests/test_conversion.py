@@ -77,9 +77,22 @@ def test_pick_place_pick_round_trip(trial):
     assert np.allclose(back, T_pick, atol=1e-9)
     R_pick = pick_rotation_for(T_world_O[:3, :3], T_world_O0[:3, :3], d)
     assert rotation_angle(R_pick, T_pick[:3, :3]) < 1e-6
-    # the volume centre sits above the pixel's scene point, its lowest point 5 mm above it
-    hit = T_world_O[:3, 3].copy()
+    # the insertion ends at the pixel's scene point: the object's foremost point along d is
+    # 5 mm short of it, and the volume centre lies on the line through it along d
     placed = points_O @ T_world_O[:3, :3].T + T_world_O[:3, 3]
-    hit[2] -= T_world_O[2, 3] - placed[:, 2].min() + 0.005
+    ahead = (placed @ d).max()
+    hit = T_world_O[:3, 3] + (ahead - T_world_O[:3, 3] @ d + 0.005) * d
     px, z = world_to_pixels(hit[None], intr, T_world_V)
     assert np.allclose(px[0], uv, atol=1e-6) and z[0] == pytest.approx(depth)
+
+
+def test_placing_straight_down_rests_the_object_above_the_surface():
+    intr = Intrinsics.from_fov(160, 120, 60.0)
+    d = np.array([0.0, 0.0, -1.0])
+    T_world_V = make_transform(view_rotation(d), (0.0, 0.0, 1.0))
+    T_world_O0 = make_transform(translation=(0.3, 0.0, 0.05))
+    points_O = np.array([[0.0, 0.0, -0.04], [0.02, 0.0, 0.04]])
+    _, T_world_O = place_from_pixel((intr.cx, intr.cy), 1.0, intr, T_world_V, T_world_O0,
+                                    T_world_O0, points_O, clearance=0.005)
+    # the ray through the centre pixel hits z = 0 at the origin; the lowest point is 5 mm up
+    assert np.allclose(T_world_O[:3, 3], (0.0, 0.0, 0.045), atol=1e-9)

@@ -21,10 +21,15 @@ class PeakModel(AffordanceModel):
     """Scores with known peaks: map (view 1, grasp 2) is highest at (u, v) = (30, 10), and
     map (view 0, grasp 0) second at (5, 20)."""
 
-    def scores(self, depth, tsdfs):
-        s = torch.zeros(depth.shape[0], tsdfs.shape[0], *depth.shape[1:])
-        s[1, 2, 10, 30] = 5.0
-        s[0, 0, 20, 5] = 4.0
+    offset = 0  # index of the first view passed, when views come in chunks
+
+    def scores(self, depth, tsdfs=None, kernels=None):
+        n = (kernels if kernels is not None else tsdfs).shape[0]
+        s = torch.zeros(depth.shape[0], n, *depth.shape[1:])
+        for v, g, y, x, val in ((1, 2, 10, 30, 5.0), (0, 0, 20, 5, 4.0)):
+            if 0 <= v - self.offset < depth.shape[0]:
+                s[v - self.offset, g, y, x] = val
+        self.offset = (self.offset + depth.shape[0]) % 3
         return s
 
 
@@ -73,3 +78,12 @@ def test_each_grasp_rotates_the_tsdf_once():
     rotated = grasp_tsdfs(tsdf, grasps, cam[:3, :3])
     assert rotated.shape == (len(grasps), 32, 32, 32)
     assert (rotated < 0).sum() > 0
+
+
+def test_scoring_views_in_chunks_ranks_as_all_at_once():
+    tsdf, grasps, cam, views, depths = _episode()
+    whole = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=2)
+    chunked = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=2,
+                              chunk=1)
+    assert [(p.view, p.grasp, p.uv, p.score) for p in whole] == \
+        [(p.view, p.grasp, p.uv, p.score) for p in chunked]

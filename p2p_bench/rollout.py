@@ -1,0 +1,115 @@
+"""One Pick2Place decision and its execution in the simulator, for evaluation and exploration.
+
+:func:`rollout` builds the task scene of an episode seed, gives the agent what it may see
+(:mod:`p2p_data.agent_input`), makes the episode's candidates (:mod:`p2p_models.candidates`),
+ranks every placement with the model (:func:`p2p_models.policy.rank_placements`) and takes
+the best one the task's workspace admits (the limited-workspace ball: the gripper's TCP at
+pick and at place inside it), or, with probability ``epsilon``, a uniformly random valid
+pixel of a random (view, grasp) map (exploration). The attempt then runs in a world rebuilt
+from the scene's snapshot (:func:`p2p_data.tasks.run_attempt`).
+
+``decision_s`` is the agent's time from its input to its action: shell, TSDF, grasps, scene
+fit, views and scoring; not the simulator's rendering of the captures.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from p2p_data.agent_input import AgentInput, from_scene
+from p2p_data.attempt import Attempt, Outcome
+from p2p_data.object_library import ObjectLibrary
+from p2p_data.sim import SimEnv
+from p2p_data.tasks import TaskConfig, build_scene, run_attempt
+from p2p_data.workspace import Workspace
+from p2p_models.affordance import AffordanceModel
+from p2p_models.candidates import CandidateConfig, Candidates, make_candidates
+from p2p_models.conversion import object_rotation, place_from_pixel
+from p2p_models.labels import CLEARANCE
+from p2p_models.policy import Placement, best_feasible, rank_placements
+from p2p_models.shell import ShellPredictor
+
+POLICY_STREAM = 0x706F6C31
+"""Second word of the policy's Generator seed (grasp sampling, exploration)."""
+NO_PLACEMENT = "no_feasible_placement"
+"""The reason recorded when no ranked placement is admissible (or no grasp was found)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Rollout:
+    """One episode's decision and outcome."""
+
+    seed: int
+    agent_input: AgentInput
+    candidates: Candidates
+    placement: Placement | None
+    outcome: Outcome | None
+    reason: str
+    decision_s: float
+    explored: bool
+
+    @property
+    def success(self) -> bool:
+        return self.outcome is not None and self.outcome.reward == 1
+
+
+def admissible(workspace: Workspace):
+    """The constraint of a workspace on placements: TCP inside at pick and at place."""
+    def ok(p: Placement) -> bool:
+        return bool(workspace.contains(np.stack([p.T_pick[:3, 3], p.T_place[:3, 3]])).all())
+    return ok
+
+
+def random_placement(c: Candidates, rng: np.random.Generator) -> Placement | None:
+    """A uniformly random valid pixel of a random (view, grasp) map, as a placement."""
+    if not c.grasps:
+        return None
+    vi, gi = int(rng.integers(len(c.views))), int(rng.integers(len(c.grasps)))
+    ys, xs = np.nonzero(c.depths[vi] > 0)
+    if len(xs) == 0:
+        return None
+    k = int(rng.integers(len(xs)))
+    x, y = int(xs[k]), int(ys[k])
+    T_pick = c.grasps[gi].T_world_G
+    T_world_O0 = c.T_world_C @ c.tsdf.T_cam_O
+    T_place, T_world_O = place_from_pixel((x, y), float(c.depths[vi, y, x]), c.intrinsics,
+                                          c.views[vi], T_pick, T_world_O0,
+                                          c.tsdf.inside_points(), CLEARANCE)
+    return Placement(float("nan"), vi, gi, (x, y), c.views[vi][:3, 2].copy(),
+                     object_rotation(T_pick[:3, :3], T_place[:3, :3]), T_pick, T_place,
+                     T_world_O)
+
+
+def decide(model: AffordanceModel, c: Candidates, workspace: Workspace,
+           rng: np.random.Generator, epsilon: float = 0.0, top: int = 200
+           ) -> tuple[Placement | None, bool]:
+    """The chosen placement (module docstring) and whether it was an exploratory one."""
+    if epsilon > 0 and rng.random() < epsilon:
+        return random_placement(c, rng), True
+    ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
+                             c.T_world_C, top=top, clearance=CLEARANCE,
+                             volumes=c.grasp_volumes)
+    return best_feasible(ranked, admissible(workspace)), False
+
+
+def rollout(model: AffordanceModel, task: str, task_cfg: TaskConfig, seed: int,
+            cand_cfg: CandidateConfig, epsilon: float = 0.0,
+            library: ObjectLibrary | None = None,
+            shell_predictor: ShellPredictor | None = None) -> Rollout:
+    """Decide and execute episode ``seed`` (module docstring)."""
+    rng = np.random.default_rng([seed, POLICY_STREAM])
+    with SimEnv(task_cfg.sim) as env:
+        scene = build_scene(env, task_cfg, seed, library)
+        inp = from_scene(scene, task)
+        start = time.perf_counter()
+        cands = make_candidates(inp, cand_cfg, rng, shell_predictor)
+        placement, explored = decide(model, cands, scene.workspace, rng, epsilon)
+        decision = time.perf_counter() - start
+        if placement is None:
+            return Rollout(seed, inp, cands, None, None, NO_PLACEMENT, decision, explored)
+        outcome = run_attempt(scene, Attempt(placement.T_pick, placement.a_insert,
+                                             placement.T_place))
+    return Rollout(seed, inp, cands, placement, outcome, outcome.reason, decision, explored)

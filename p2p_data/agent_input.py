@@ -1,0 +1,124 @@
+"""What an agent is given for one episode, from a live task scene or from a stored episode.
+
+:class:`AgentInput` holds what a policy may look at: the 24 captures, the object view (depth,
+mask, camera), the task's known geometry (the height the object stands on; the point its
+placement views look at) and, kept apart as ``truth``, ground truth that only oracles and
+label makers may use (the object's mesh and initial pose, the goal pose of block insertion).
+
+The two sources give the same values for the same episode: :func:`from_scene` renders a
+built scene (:func:`p2p_data.tasks.observe`), :func:`from_store` decodes the arrays a
+generated dataset stored for it (depth to 0.25 mm, :mod:`p2p_data.schema`).
+
+View targets (m, world): block insertion, the centre of the fixture's sampling range (a
+task constant, not the episode's fixture); shelf placing, the target region's centre (the
+region is the task's instruction).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import trimesh
+
+from p2p_data.camera import Camera, Intrinsics
+from p2p_data.captures import CaptureSet
+from p2p_data.insertion_task import BlockScene
+from p2p_data.lblock import block_mesh
+from p2p_data.object_library import ObjectLibrary
+from p2p_data.schema import decode_depth
+from p2p_data.shelf_task import TABLE_TOP
+from p2p_data.store import Store, committed_episodes, read_arrays
+from p2p_data.tasks import Scene, observe
+
+BLOCK_VIEW_TARGET = (0.5, 0.225, 0.15)
+"""Centre of the block task's fixture position range (m): where its placement views look."""
+
+
+@dataclass(frozen=True, eq=False)
+class Truth:
+    """Ground truth: the object's mesh (world frame, initial pose), its initial pose (4, 4),
+    and the block task's goal pose of the object (4, 4) or None."""
+
+    mesh_world: trimesh.Trimesh
+    T_world_object0: np.ndarray
+    T_world_goal: np.ndarray | None
+
+
+@dataclass(frozen=True, eq=False)
+class AgentInput:
+    """One episode as an agent sees it (module docstring)."""
+
+    task: str
+    seed: int
+    captures: CaptureSet
+    object_depth: np.ndarray
+    """(H, W) float32 metric z-depth (m) of the object view, 0 = no surface."""
+    object_mask: np.ndarray
+    """(H, W) bool: the object's pixels in the object view."""
+    object_camera: Camera
+    support_z: float
+    """Height (m) of the surface the object stands on."""
+    view_target: np.ndarray
+    """(3,) point (m) the placement views look at."""
+    truth: Truth
+
+
+def _task_geometry(task: str, region_centre: np.ndarray | None) -> tuple[float, np.ndarray]:
+    if task == "block-insertion":
+        return 0.0, np.asarray(BLOCK_VIEW_TARGET, dtype=float)
+    return float(TABLE_TOP), np.asarray(region_centre, dtype=float)
+
+
+def from_scene(scene: Scene, task: str) -> AgentInput:
+    """Render a built scene's captures and object view (its initial state)."""
+    obs = observe(scene)
+    env = scene.env
+    T0 = env.pose(scene.target)
+    if isinstance(scene, BlockScene):
+        mesh, goal, region = block_mesh(), scene.T_world_seated, None
+    else:
+        mesh, goal = scene.target_object.mesh, None
+        region = scene.region.T_world_box[:3, 3]
+    support, target = _task_geometry(task, region)
+    ov = obs.object_view
+    return AgentInput(task, scene.seed, obs.captures, ov.depth, ov.mask, ov.camera, support,
+                      target, Truth(mesh.copy().apply_transform(T0), T0, goal))
+
+
+def _stored_captures(store: Store, a: dict[str, np.ndarray]) -> CaptureSet:
+    cap = store.attrs["task_config"]["capture"]
+    intr = Intrinsics.from_fov(cap["width"], cap["height"], cap["fov_y_deg"])
+    return CaptureSet(a["captures/rgb"], decode_depth(a["captures/depth"]),
+                      a["captures/seg"].astype(np.int32), intr, a["captures/T_world_cam"],
+                      float(cap["near"]), float(cap["far"]), store.attrs["renderer"])
+
+
+def _stored_truth(store: Store, a: dict[str, np.ndarray], meta: dict[str, Any],
+                  library: ObjectLibrary) -> Truth:
+    target = int(a["episode/target_body"])
+    slot = int(np.flatnonzero(a["bodies/body_id"] == target)[0])
+    T0 = a["bodies/T_world_body"][slot]
+    if store.attrs["task"] == "block-insertion":
+        return Truth(block_mesh().apply_transform(T0), T0, a["target/T_world_goal"])
+    set_name, name = meta["task_state"]["target_object"].split("/", 1)
+    mesh = library.get(set_name, name).mesh.copy().apply_transform(T0)
+    return Truth(mesh, T0, None)
+
+
+def from_store(store: Store, index: int, library: ObjectLibrary | None = None) -> AgentInput:
+    """Committed episode ``index`` of ``store`` (``library``: shelf objects, memoised)."""
+    entry = committed_episodes(store).get(index)
+    if entry is None:
+        raise KeyError(f"episode {index} is not committed in {store.path}")
+    a = read_arrays(store, index)
+    task = store.attrs["task"]
+    ov = store.attrs["task_config"]["object_view"]
+    intr = Intrinsics.from_fov(ov["width"], ov["height"], ov["fov_y_deg"])
+    region = (a["target/T_world_region"][:3, 3] if task == "shelf" else None)
+    support, target = _task_geometry(task, region)
+    truth = _stored_truth(store, a, entry["meta"], library or ObjectLibrary("hull"))
+    return AgentInput(task, int(a["episode/seed"]), _stored_captures(store, a),
+                      decode_depth(a["object_view/depth"]), a["object_view/mask"].astype(bool),
+                      Camera(intr, a["object_view/T_world_cam"]), support, target, truth)
