@@ -13,7 +13,7 @@ from p2p_bench.assets_bench import (
     format_asset_timings,
     run_asset_bench,
 )
-from p2p_bench.evaluation import EvalConfig, evaluate, summarise
+from p2p_bench.evaluation import METHODS, EvalConfig, evaluate, summarise
 from p2p_bench.grasp_bench import GraspBenchConfig, format_grasp_trials, run_grasp_bench
 from p2p_bench.latency_bench import format_latency, run_latency_bench
 from p2p_bench.perf_bench import PerfBenchConfig, format_perf, run_perf_bench
@@ -202,13 +202,15 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
                                     "choose a placement, execute it in the simulator; write "
                                     "one row per episode and print the success rate.",
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    ev.add_argument("--method", choices=("pick2place",), default=d.method)
+    ev.add_argument("--method", choices=METHODS, default=d.method,
+                    help="oracle: ground truth picks among Pick2Place's own candidates "
+                         "(block insertion; no checkpoint)")
     ev.add_argument("--task", choices=("block-insertion", "shelf"), default=d.task)
     ev.add_argument("--setting", default=d.setting,
                     help="block: id|ood; shelf: full|limited (default: the task's first)")
     ev.add_argument("--episodes", type=int, default=d.episodes, help="test episodes")
     ev.add_argument("--seed", type=int, default=d.seed, help="base seed of the test split")
-    ev.add_argument("--checkpoint", type=Path, required=True, help="made by p2p-bench train")
+    ev.add_argument("--checkpoint", type=Path, help="made by p2p-bench train")
     ev.add_argument("--out", type=Path, required=True, help="CSV of per-episode results")
     ev.add_argument("--no-progress", action="store_true", help="no progress bars")
 

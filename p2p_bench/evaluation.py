@@ -2,8 +2,10 @@
 
 Test episodes are those of the ``test`` split (:func:`p2p_data.seeding.episode_seed`), which
 never share a seed with training episodes; episode ``i`` is the same scene whatever else
-runs. Each row (:data:`COLUMNS`) holds the method, the table (task), the setting, the number
-of demonstrations and the training seed (from the checkpoint), the episode index and seed,
+runs. Methods (:data:`METHODS`): a Pick2Place checkpoint, or ``oracle`` (ground truth's choice).
+
+Each row (:data:`COLUMNS`) holds the method, the table (task), the setting, the number of
+demonstrations and the training seed (from the checkpoint), the episode index and seed,
 success (0/1), the outcome's reason (:data:`p2p_data.attempt.REASONS`, or
 :data:`p2p_bench.rollout.NO_PLACEMENT`), the decision time (s), and Ravens' looser success
 criterion where the task reports one. Rows go to a CSV, with the run's config beside it
@@ -22,8 +24,9 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from p2p_bench.rollout import rollout
+from p2p_bench.rollout import Decider, model_decider, oracle_decider, rollout
 from p2p_data.config import require, to_dict
+from p2p_data.errors import UserError
 from p2p_data.gen_config import GenConfig
 from p2p_data.object_library import ObjectLibrary
 from p2p_data.seeding import episode_seed
@@ -31,6 +34,9 @@ from p2p_data.version import package_version
 from p2p_models.candidates import CandidateConfig
 from p2p_models.checkpoints import load_affordance
 
+METHODS = ("pick2place", "oracle")
+"""``oracle``: ground truth's choice among Pick2Place's own candidates
+(:func:`p2p_bench.rollout.oracle_decider`); it needs no checkpoint."""
 COLUMNS = ("method", "table", "setting", "n_demos", "train_seed", "episode", "episode_seed",
            "success", "reason", "decision_s", "ravens_success")
 
@@ -47,7 +53,10 @@ class EvalConfig:
 
     def __post_init__(self) -> None:
         require(self.episodes >= 1, f"episodes must be >= 1, got {self.episodes}")
-        require(self.method == "pick2place", f"method must be pick2place, got {self.method!r}")
+        require(self.method in METHODS, f"method must be one of {METHODS}, got "
+                f"{self.method!r}")
+        require(self.method != "oracle" or self.task == "block-insertion",
+                "the oracle needs a goal pose: block insertion only")
         GenConfig(task=self.task, n=self.episodes, split="test", setting=self.setting,
                   seed=self.seed)  # validates task and setting
 
@@ -66,10 +75,19 @@ def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
-def evaluate(cfg: EvalConfig, checkpoint: Path, out: Path, progress: bool = True
+def _decider(cfg: EvalConfig, checkpoint: Path | None) -> tuple[Decider, dict[str, Any]]:
+    if cfg.method == "oracle":
+        return oracle_decider(), {"training": {}, "seeds": {}}
+    if checkpoint is None:
+        raise UserError("pick2place needs --checkpoint (p2p-bench train makes one)")
+    model, ckpt = load_affordance(checkpoint)
+    return model_decider(model), ckpt
+
+
+def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool = True
              ) -> list[dict[str, Any]]:
     """Run every test episode (module docstring); rows written to ``out`` (CSV)."""
-    model, ckpt = load_affordance(checkpoint)
+    decider, ckpt = _decider(cfg, checkpoint)
     gen = cfg.gen_config()
     task_cfg = gen.task_config()
     cand = CandidateConfig.for_task(cfg.task)
@@ -78,7 +96,7 @@ def evaluate(cfg: EvalConfig, checkpoint: Path, out: Path, progress: bool = True
                disable=not progress)
     for i in bar:
         seed = episode_seed(cfg.seed, cfg.task, "test", i)
-        r = rollout(model, cfg.task, task_cfg, seed, cand, 0.0, lib)
+        r = rollout(decider, cfg.task, task_cfg, seed, cand, lib)
         details = r.outcome.details if r.outcome is not None else {}
         rows.append({"method": cfg.method, "table": cfg.task, "setting": gen.setting,
                      "n_demos": ckpt["training"].get("n_demos", ""),
@@ -88,7 +106,8 @@ def evaluate(cfg: EvalConfig, checkpoint: Path, out: Path, progress: bool = True
                      "ravens_success": ("" if "ravens_success" not in details
                                         else int(details["ravens_success"]))})
         bar.set_postfix(success=f"{sum(x['success'] for x in rows)}/{len(rows)}")
-    write_rows(out, rows, {"eval": to_dict(cfg), "checkpoint": str(checkpoint),
+    write_rows(out, rows, {"eval": to_dict(cfg),
+                           "checkpoint": None if checkpoint is None else str(checkpoint),
                            "candidates": to_dict(cand), "package_version": package_version()})
     return rows
 

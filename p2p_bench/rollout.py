@@ -8,6 +8,13 @@ pick and at place inside it), or, with probability ``epsilon``, a uniformly rand
 pixel of a random (view, grasp) map (exploration). The attempt then runs in a world rebuilt
 from the scene's snapshot (:func:`p2p_data.tasks.run_attempt`).
 
+The ``oracle`` decider (:func:`oracle_decider`, block insertion only) replaces the model by
+ground truth: of the labels the goal gives in this episode's candidates
+(:func:`p2p_models.labels.demo_labels`, within 20 degrees) it takes the one with the least
+rotation error. It shows what the candidates (grasps, directions, views, placement rule)
+offer when the choice among them is right. It is no ceiling: the fixture's walls guide a
+block released near the slot, so a placement further off can still end seated.
+
 ``decision_s`` is the agent's time from its input to its action: shell, TSDF, grasps, scene
 fit, views and scoring; not the simulator's rendering of the captures.
 """
@@ -15,12 +22,14 @@ fit, views and scoring; not the simulator's rendering of the captures.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from p2p_data.agent_input import AgentInput, from_scene
 from p2p_data.attempt import Attempt, Outcome
+from p2p_data.errors import UserError
 from p2p_data.object_library import ObjectLibrary
 from p2p_data.sim import SimEnv
 from p2p_data.tasks import TaskConfig, build_scene, run_attempt
@@ -28,7 +37,7 @@ from p2p_data.workspace import Workspace
 from p2p_models.affordance import AffordanceModel
 from p2p_models.candidates import CandidateConfig, Candidates, make_candidates
 from p2p_models.conversion import object_rotation, place_from_pixel
-from p2p_models.labels import CLEARANCE
+from p2p_models.labels import CLEARANCE, demo_labels
 from p2p_models.policy import Placement, best_feasible, rank_placements
 from p2p_models.shell import ShellPredictor
 
@@ -95,9 +104,43 @@ def decide(model: AffordanceModel, c: Candidates, workspace: Workspace,
     return best_feasible(ranked, admissible(workspace)), False
 
 
-def rollout(model: AffordanceModel, task: str, task_cfg: TaskConfig, seed: int,
-            cand_cfg: CandidateConfig, epsilon: float = 0.0,
-            library: ObjectLibrary | None = None,
+Decider = Callable[[AgentInput, Candidates, Workspace, np.random.Generator],
+                   tuple[Placement | None, bool]]
+"""Chooses a placement for an episode; says whether it was exploratory."""
+
+
+def model_decider(model: AffordanceModel, epsilon: float = 0.0) -> Decider:
+    """The Pick2Place policy (:func:`decide`)."""
+    def choose(inp: AgentInput, c: Candidates, ws: Workspace, rng: np.random.Generator
+               ) -> tuple[Placement | None, bool]:
+        return decide(model, c, ws, rng, epsilon)
+    return choose
+
+
+def oracle_decider(max_error_deg: float = 20.0) -> Decider:
+    """Ground truth's choice among the candidates (module docstring)."""
+    def choose(inp: AgentInput, c: Candidates, ws: Workspace, rng: np.random.Generator
+               ) -> tuple[Placement | None, bool]:
+        if inp.truth.T_world_goal is None:
+            raise UserError("the oracle needs a goal pose: block insertion only")
+        labels = demo_labels(c, inp.truth.T_world_object0, inp.truth.T_world_goal,
+                             max_error_deg, max_labels=len(c.grasps))
+        T_O0 = c.T_world_C @ c.tsdf.T_cam_O
+        for lab in labels:
+            u, v = lab.uv
+            T_place, T_world_O = place_from_pixel(lab.uv, float(lab.depth[v, u]), c.intrinsics,
+                                                  lab.T_world_V, lab.T_pick, T_O0,
+                                                  c.tsdf.inside_points(), CLEARANCE)
+            p = Placement(float("nan"), -1, -1, lab.uv, lab.d, object_rotation(
+                lab.T_pick[:3, :3], T_place[:3, :3]), lab.T_pick, T_place, T_world_O)
+            if admissible(ws)(p):
+                return p, False
+        return None, False
+    return choose
+
+
+def rollout(decider: Decider, task: str, task_cfg: TaskConfig, seed: int,
+            cand_cfg: CandidateConfig, library: ObjectLibrary | None = None,
             shell_predictor: ShellPredictor | None = None) -> Rollout:
     """Decide and execute episode ``seed`` (module docstring)."""
     rng = np.random.default_rng([seed, POLICY_STREAM])
@@ -106,7 +149,7 @@ def rollout(model: AffordanceModel, task: str, task_cfg: TaskConfig, seed: int,
         inp = from_scene(scene, task)
         start = time.perf_counter()
         cands = make_candidates(inp, cand_cfg, rng, shell_predictor)
-        placement, explored = decide(model, cands, scene.workspace, rng, epsilon)
+        placement, explored = decider(inp, cands, scene.workspace, rng)
         decision = time.perf_counter() - start
         if placement is None:
             return Rollout(seed, inp, cands, None, None, NO_PLACEMENT, decision, explored)

@@ -29,7 +29,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from p2p_bench.rollout import rollout
+from p2p_bench.rollout import model_decider, rollout
 from p2p_data.agent_input import from_store
 from p2p_data.config import require, to_dict
 from p2p_data.errors import UserError
@@ -159,7 +159,8 @@ def _online(model: AffordanceModel, buffer: list[MapSample], cfg: TrainRunConfig
                disable=not progress)
     for e in bar:
         seed = episode_seed(cfg.seed, cfg.task, "train", ONLINE_OFFSET + e)
-        r = rollout(model, cfg.task, task_cfg, seed, cfg.candidates(), cfg.epsilon, lib)
+        r = rollout(model_decider(model, cfg.epsilon), cfg.task, task_cfg, seed,
+                    cfg.candidates(), lib)
         stats["episodes"] += 1
         stats["successes"] += r.success
         if r.placement is not None and r.outcome is not None:

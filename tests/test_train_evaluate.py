@@ -59,6 +59,17 @@ def test_train_then_evaluate_block_insertion(demos, tmp_path, capsys):
     assert saved["eval"]["episodes"] == 1 and saved["checkpoint"] == str(ckpt)
 
 
+def test_the_oracle_choice_reaches_the_goal(tmp_path, capsys):
+    rows_csv = tmp_path / "oracle.csv"
+    # test episode 1 (base seed 0) has grasps that reach its goal with the camera side up
+    assert bench_main(["evaluate", "--method", "oracle", "--task", "block-insertion",
+                       "--setting", "id", "--episodes", "2", "--out", str(rows_csv),
+                       "--no-progress"]) == 0
+    rows = list(csv.DictReader(rows_csv.open()))
+    assert [r["method"] for r in rows] == ["oracle", "oracle"]
+    assert rows[1]["success"] == "1" and rows[0]["reason"] == "no_feasible_placement"
+
+
 def test_shelf_trial_and_error_online(tmp_path, capsys):
     ckpt = tmp_path / "shelf.pt"
     assert bench_main(["train", "--task", "shelf", "--online", "1", "--epsilon", "1.0",
@@ -74,6 +85,8 @@ def test_shelf_trial_and_error_online(tmp_path, capsys):
     (["train", "--task", "shelf", "--out", "x.pt"], "nothing to train on"),
     (["train", "--data", "/nonexistent", "--out", "x.pt"], "not a pick2place episode store"),
     (["evaluate", "--checkpoint", "/nonexistent.pt", "--out", "r.csv"], "no affordance"),
+    (["evaluate", "--out", "r.csv"], "needs --checkpoint"),
+    (["evaluate", "--method", "oracle", "--task", "shelf", "--out", "r.csv"], "goal pose"),
     (["evaluate", "--setting", "sideways", "--checkpoint", "x.pt", "--out", "r.csv"],
      "setting"),
 ])
@@ -96,3 +109,20 @@ def test_train_from_stored_shelf_attempts(tmp_path, capsys):
     # the explorer's attempts are Pick2Place actions: each labels its own view and pixel
     assert 1 <= meta["metrics"]["samples"] <= 3
     assert meta["metrics"]["episodes"] == 1 and meta["training"]["n_demos"] == 1
+
+
+@pytest.mark.slow
+def test_block_insertion_ten_demos_reaches_its_stated_rate(tmp_path):
+    """The issue's run (README, results/pick2place-block-id-10): 10 ID demos, 1500 steps,
+    20 ID test seeds; measured 3/20. Fails below 2/20. About 20 minutes on 2 cores."""
+    demos, ckpt, rows_csv = tmp_path / "demos", tmp_path / "p2p.pt", tmp_path / "rows.csv"
+    assert gen_main(["--task", "block-insertion", "--n", "10", "--setting", "id", "--out",
+                     str(demos), "--no-progress"]) == 0
+    assert bench_main(["train", "--task", "block-insertion", "--data", str(demos),
+                       "--episodes", "10", "--steps", "1500", "--out", str(ckpt),
+                       "--no-progress"]) == 0
+    assert bench_main(["evaluate", "--task", "block-insertion", "--setting", "id",
+                       "--episodes", "20", "--checkpoint", str(ckpt), "--out", str(rows_csv),
+                       "--no-progress"]) == 0
+    rows = list(csv.DictReader(rows_csv.open()))
+    assert sum(int(r["success"]) for r in rows) >= 2
