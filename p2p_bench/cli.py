@@ -15,6 +15,7 @@ from p2p_bench.assets_bench import (
 )
 from p2p_bench.evaluation import METHODS, EvalConfig, evaluate, summarise
 from p2p_bench.grasp_bench import GraspBenchConfig, format_grasp_trials, run_grasp_bench
+from p2p_bench.gt_state_run import train_gt_state
 from p2p_bench.latency_bench import format_latency, run_latency_bench
 from p2p_bench.perf_bench import PerfBenchConfig, format_perf, run_perf_bench
 from p2p_bench.render_bench import RenderBenchConfig, format_timings, run_render_bench
@@ -33,6 +34,7 @@ from p2p_bench.shell_bench import (
 from p2p_bench.tasks_bench import TaskBenchConfig, format_task_timings, run_task_bench
 from p2p_bench.training import TrainRunConfig, train_pick2place
 from p2p_data.cli.common import run
+from p2p_data.errors import UserError
 from p2p_models.affordance_training import AffordanceTrainConfig
 from p2p_models.shell_data import ShellDataConfig
 from p2p_models.shell_net import ShellTrainConfig
@@ -173,7 +175,7 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
                                     "model, optionally continue with epsilon-greedy trial and "
                                     "error in the simulator, and write the checkpoint.",
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    tr.add_argument("--method", choices=("pick2place",), default="pick2place")
+    tr.add_argument("--method", choices=("pick2place", "gt-state"), default="pick2place")
     tr.add_argument("--task", choices=("block-insertion", "shelf"), default=d.task)
     tr.add_argument("--data", type=Path, nargs="*", default=[], metavar="STORE",
                     help="episode stores made by p2p-gen")
@@ -216,6 +218,15 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
 
 
 def _train(args: argparse.Namespace) -> None:
+    if args.method == "gt-state":
+        if not args.data:
+            raise UserError("gt-state learns from stores only: give --data STORE")
+        m = train_gt_state([str(p) for p in args.data], args.episodes, args.seed, args.steps,
+                           args.out, progress=not args.no_progress)
+        print(f"gt-state: {m['samples']} successful attempts from {m['episodes']} stored "
+              f"episodes; NLL {m['first_loss']:.3f} -> {m['final_loss']:.3f}; "
+              f"{m['seconds']:.0f} s; checkpoint {args.out}")
+        return
     optim = AffordanceTrainConfig(steps=args.steps, batch=args.batch, lr=args.lr)
     cfg = TrainRunConfig(task=args.task, data=tuple(str(p) for p in args.data),
                          episodes=args.episodes, seed=args.seed, optim=optim,

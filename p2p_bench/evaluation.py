@@ -2,7 +2,8 @@
 
 Test episodes are those of the ``test`` split (:func:`p2p_data.seeding.episode_seed`), which
 never share a seed with training episodes; episode ``i`` is the same scene whatever else
-runs. Methods (:data:`METHODS`): a Pick2Place checkpoint, or ``oracle`` (ground truth's choice).
+runs. Methods (:data:`METHODS`): a Pick2Place or GT-State MLP checkpoint, or ``oracle`` (ground
+truth's choice among Pick2Place's candidates).
 
 Each row (:data:`COLUMNS`) holds the method, the table (task), the setting, the number of
 demonstrations and the training seed (from the checkpoint), the episode index and seed,
@@ -24,6 +25,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from p2p_bench.gt_state_run import gt_state_decider
 from p2p_bench.rollout import Decider, model_decider, oracle_decider, rollout
 from p2p_data.config import require, to_dict
 from p2p_data.errors import UserError
@@ -32,9 +34,9 @@ from p2p_data.object_library import ObjectLibrary
 from p2p_data.seeding import episode_seed
 from p2p_data.version import package_version
 from p2p_models.candidates import CandidateConfig
-from p2p_models.checkpoints import load_affordance
+from p2p_models.checkpoints import load_affordance, load_gt_state
 
-METHODS = ("pick2place", "oracle")
+METHODS = ("pick2place", "gt-state", "oracle")
 """``oracle``: ground truth's choice among Pick2Place's own candidates
 (:func:`p2p_bench.rollout.oracle_decider`); it needs no checkpoint."""
 COLUMNS = ("method", "table", "setting", "n_demos", "train_seed", "episode", "episode_seed",
@@ -76,12 +78,16 @@ def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
 
 
 def _decider(cfg: EvalConfig, checkpoint: Path | None) -> tuple[Decider, dict[str, Any]]:
+    cand = CandidateConfig.for_task(cfg.task)
     if cfg.method == "oracle":
-        return oracle_decider(), {"training": {}, "seeds": {}}
+        return oracle_decider(cand), {"training": {}, "seeds": {}}
     if checkpoint is None:
-        raise UserError("pick2place needs --checkpoint (p2p-bench train makes one)")
+        raise UserError(f"{cfg.method} needs --checkpoint (p2p-bench train makes one)")
+    if cfg.method == "gt-state":
+        gt, ckpt = load_gt_state(checkpoint)
+        return gt_state_decider(gt), ckpt
     model, ckpt = load_affordance(checkpoint)
-    return model_decider(model), ckpt
+    return model_decider(model, cand), ckpt
 
 
 def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool = True
@@ -90,13 +96,12 @@ def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool
     decider, ckpt = _decider(cfg, checkpoint)
     gen = cfg.gen_config()
     task_cfg = gen.task_config()
-    cand = CandidateConfig.for_task(cfg.task)
     lib, rows = ObjectLibrary("hull"), []
     bar = tqdm(range(cfg.episodes), desc=f"evaluate {cfg.task} {gen.setting}", unit="ep",
                disable=not progress)
     for i in bar:
         seed = episode_seed(cfg.seed, cfg.task, "test", i)
-        r = rollout(decider, cfg.task, task_cfg, seed, cand, lib)
+        r = rollout(decider, cfg.task, task_cfg, seed, lib)
         details = r.outcome.details if r.outcome is not None else {}
         rows.append({"method": cfg.method, "table": cfg.task, "setting": gen.setting,
                      "n_demos": ckpt["training"].get("n_demos", ""),
@@ -108,7 +113,8 @@ def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool
         bar.set_postfix(success=f"{sum(x['success'] for x in rows)}/{len(rows)}")
     write_rows(out, rows, {"eval": to_dict(cfg),
                            "checkpoint": None if checkpoint is None else str(checkpoint),
-                           "candidates": to_dict(cand), "package_version": package_version()})
+                           "candidates": to_dict(CandidateConfig.for_task(cfg.task)),
+                           "package_version": package_version()})
     return rows
 
 

@@ -48,17 +48,30 @@ NO_PLACEMENT = "no_feasible_placement"
 
 
 @dataclass(frozen=True, eq=False)
+class Choice:
+    """A decider's action, whether it explored, and (Pick2Place) the placement and the
+    candidates it came from."""
+
+    attempt: Attempt | None
+    explored: bool = False
+    placement: Placement | None = None
+    candidates: Candidates | None = None
+
+
+Decider = Callable[[AgentInput, Workspace, np.random.Generator], Choice]
+"""Chooses an episode's action from what the agent sees, under the task's workspace."""
+
+
+@dataclass(frozen=True, eq=False)
 class Rollout:
     """One episode's decision and outcome."""
 
     seed: int
     agent_input: AgentInput
-    candidates: Candidates
-    placement: Placement | None
+    choice: Choice
     outcome: Outcome | None
     reason: str
     decision_s: float
-    explored: bool
 
     @property
     def success(self) -> bool:
@@ -104,25 +117,27 @@ def decide(model: AffordanceModel, c: Candidates, workspace: Workspace,
     return best_feasible(ranked, admissible(workspace)), False
 
 
-Decider = Callable[[AgentInput, Candidates, Workspace, np.random.Generator],
-                   tuple[Placement | None, bool]]
-"""Chooses a placement for an episode; says whether it was exploratory."""
+def _choice(p: Placement | None, c: Candidates, explored: bool = False) -> Choice:
+    attempt = None if p is None else Attempt(p.T_pick, p.a_insert, p.T_place)
+    return Choice(attempt, explored, p, c)
 
 
-def model_decider(model: AffordanceModel, epsilon: float = 0.0) -> Decider:
-    """The Pick2Place policy (:func:`decide`)."""
-    def choose(inp: AgentInput, c: Candidates, ws: Workspace, rng: np.random.Generator
-               ) -> tuple[Placement | None, bool]:
-        return decide(model, c, ws, rng, epsilon)
+def model_decider(model: AffordanceModel, cand_cfg: CandidateConfig, epsilon: float = 0.0,
+                  shell_predictor: ShellPredictor | None = None) -> Decider:
+    """The Pick2Place policy: the episode's candidates, then :func:`decide`."""
+    def choose(inp: AgentInput, ws: Workspace, rng: np.random.Generator) -> Choice:
+        c = make_candidates(inp, cand_cfg, rng, shell_predictor)
+        p, explored = decide(model, c, ws, rng, epsilon)
+        return _choice(p, c, explored)
     return choose
 
 
-def oracle_decider(max_error_deg: float = 20.0) -> Decider:
+def oracle_decider(cand_cfg: CandidateConfig, max_error_deg: float = 20.0) -> Decider:
     """Ground truth's choice among the candidates (module docstring)."""
-    def choose(inp: AgentInput, c: Candidates, ws: Workspace, rng: np.random.Generator
-               ) -> tuple[Placement | None, bool]:
+    def choose(inp: AgentInput, ws: Workspace, rng: np.random.Generator) -> Choice:
         if inp.truth.T_world_goal is None:
             raise UserError("the oracle needs a goal pose: block insertion only")
+        c = make_candidates(inp, cand_cfg, rng)
         labels = demo_labels(c, inp.truth.T_world_object0, inp.truth.T_world_goal,
                              max_error_deg, max_labels=len(c.grasps))
         T_O0 = c.T_world_C @ c.tsdf.T_cam_O
@@ -134,25 +149,22 @@ def oracle_decider(max_error_deg: float = 20.0) -> Decider:
             p = Placement(float("nan"), -1, -1, lab.uv, lab.d, object_rotation(
                 lab.T_pick[:3, :3], T_place[:3, :3]), lab.T_pick, T_place, T_world_O)
             if admissible(ws)(p):
-                return p, False
-        return None, False
+                return _choice(p, c)
+        return _choice(None, c)
     return choose
 
 
 def rollout(decider: Decider, task: str, task_cfg: TaskConfig, seed: int,
-            cand_cfg: CandidateConfig, library: ObjectLibrary | None = None,
-            shell_predictor: ShellPredictor | None = None) -> Rollout:
+            library: ObjectLibrary | None = None) -> Rollout:
     """Decide and execute episode ``seed`` (module docstring)."""
     rng = np.random.default_rng([seed, POLICY_STREAM])
     with SimEnv(task_cfg.sim) as env:
         scene = build_scene(env, task_cfg, seed, library)
         inp = from_scene(scene, task)
         start = time.perf_counter()
-        cands = make_candidates(inp, cand_cfg, rng, shell_predictor)
-        placement, explored = decider(inp, cands, scene.workspace, rng)
+        choice = decider(inp, scene.workspace, rng)
         decision = time.perf_counter() - start
-        if placement is None:
-            return Rollout(seed, inp, cands, None, None, NO_PLACEMENT, decision, explored)
-        outcome = run_attempt(scene, Attempt(placement.T_pick, placement.a_insert,
-                                             placement.T_place))
-    return Rollout(seed, inp, cands, placement, outcome, outcome.reason, decision, explored)
+        if choice.attempt is None:
+            return Rollout(seed, inp, choice, None, NO_PLACEMENT, decision)
+        outcome = run_attempt(scene, choice.attempt)
+    return Rollout(seed, inp, choice, outcome, outcome.reason, decision)

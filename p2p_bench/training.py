@@ -159,13 +159,13 @@ def _online(model: AffordanceModel, buffer: list[MapSample], cfg: TrainRunConfig
                disable=not progress)
     for e in bar:
         seed = episode_seed(cfg.seed, cfg.task, "train", ONLINE_OFFSET + e)
-        r = rollout(model_decider(model, cfg.epsilon), cfg.task, task_cfg, seed,
-                    cfg.candidates(), lib)
+        r = rollout(model_decider(model, cfg.candidates(), cfg.epsilon), cfg.task, task_cfg,
+                    seed, lib)
         stats["episodes"] += 1
         stats["successes"] += r.success
-        if r.placement is not None and r.outcome is not None:
-            p = r.placement
-            lab = attempt_label(r.candidates, p.T_pick, p.a_insert, p.T_place, r.outcome.reward)
+        p, c = r.choice.placement, r.choice.candidates
+        if p is not None and c is not None and r.outcome is not None:
+            lab = attempt_label(c, p.T_pick, p.a_insert, p.T_place, r.outcome.reward)
             if lab is not None:
                 buffer.append(attempt_sample(lab))
                 stats["labelled"] += 1

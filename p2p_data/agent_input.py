@@ -24,10 +24,11 @@ import trimesh
 
 from p2p_data.camera import Camera, Intrinsics
 from p2p_data.captures import CaptureSet
+from p2p_data.geometry import pose_to_matrix
 from p2p_data.insertion_task import BlockScene
 from p2p_data.lblock import block_mesh
 from p2p_data.object_library import ObjectLibrary
-from p2p_data.schema import decode_depth
+from p2p_data.schema import BODY_KINDS, decode_depth
 from p2p_data.shelf_task import TABLE_TOP
 from p2p_data.store import Store, committed_episodes, read_arrays
 from p2p_data.tasks import Scene, observe
@@ -39,11 +40,15 @@ BLOCK_VIEW_TARGET = (0.5, 0.225, 0.15)
 @dataclass(frozen=True, eq=False)
 class Truth:
     """Ground truth: the object's mesh (world frame, initial pose), its initial pose (4, 4),
-    and the block task's goal pose of the object (4, 4) or None."""
+    the block task's goal pose of the object (4, 4) or None, and every body's initial pose
+    ``body_poses`` (N, 4, 4) with its ``body_kinds`` (N,) (:data:`p2p_data.schema.BODY_KINDS`
+    names), in body-id order."""
 
     mesh_world: trimesh.Trimesh
     T_world_object0: np.ndarray
     T_world_goal: np.ndarray | None
+    body_poses: np.ndarray
+    body_kinds: tuple[str, ...]
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,8 +88,12 @@ def from_scene(scene: Scene, task: str) -> AgentInput:
         region = scene.region.T_world_box[:3, 3]
     support, target = _task_geometry(task, region)
     ov = obs.object_view
+    records = sorted(obs.bodies, key=lambda b: b.body)
+    poses = np.stack([pose_to_matrix(b.position, b.quat_xyzw) for b in records])
+    truth = Truth(mesh.copy().apply_transform(T0), T0, goal, poses,
+                  tuple(b.kind for b in records))
     return AgentInput(task, scene.seed, obs.captures, ov.depth, ov.mask, ov.camera, support,
-                      target, Truth(mesh.copy().apply_transform(T0), T0, goal))
+                      target, truth)
 
 
 def _stored_captures(store: Store, a: dict[str, np.ndarray]) -> CaptureSet:
@@ -100,11 +109,16 @@ def _stored_truth(store: Store, a: dict[str, np.ndarray], meta: dict[str, Any],
     target = int(a["episode/target_body"])
     slot = int(np.flatnonzero(a["bodies/body_id"] == target)[0])
     T0 = a["bodies/T_world_body"][slot]
+    used = np.flatnonzero(a["bodies/body_id"] >= 0)
+    used = used[np.argsort(a["bodies/body_id"][used], kind="stable")]
+    poses = a["bodies/T_world_body"][used]
+    kinds = tuple(BODY_KINDS[int(k)] for k in a["bodies/kind"][used])
     if store.attrs["task"] == "block-insertion":
-        return Truth(block_mesh().apply_transform(T0), T0, a["target/T_world_goal"])
+        return Truth(block_mesh().apply_transform(T0), T0, a["target/T_world_goal"], poses,
+                     kinds)
     set_name, name = meta["task_state"]["target_object"].split("/", 1)
     mesh = library.get(set_name, name).mesh.copy().apply_transform(T0)
-    return Truth(mesh, T0, None)
+    return Truth(mesh, T0, None, poses, kinds)
 
 
 def from_store(store: Store, index: int, library: ObjectLibrary | None = None) -> AgentInput:

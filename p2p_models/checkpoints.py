@@ -1,11 +1,11 @@
-"""Checkpoints of the affordance model: weights, config, seeds and the data's identity.
+"""Checkpoints of trained models: weights, config, seeds and the data's identity.
 
-One ``torch.save`` file holding ``kind`` ("p2p-affordance"), the weights, the model config,
-the training seeds and any training config (JSON-ready dicts), the package version, and the
-identity of each dataset trained on: its path, ``config_sha256`` (the store's identity,
-:mod:`p2p_data.store`) and the number of committed episodes used, so a result can be traced
-to exactly the data that made it. Loading checks the kind and rebuilds the model from its
-config.
+One ``torch.save`` file holding ``kind`` ("p2p-affordance", "p2p-gt-state"), the weights,
+the model config, the training seeds and any training config (JSON-ready dicts), the package
+version, and the identity of each dataset trained on: its path, ``config_sha256`` (the
+store's identity, :mod:`p2p_data.store`) and the number of committed episodes used, so a
+result can be traced to exactly the data that made it. Loading checks the kind and
+rebuilds the model from its config.
 """
 
 from __future__ import annotations
@@ -21,8 +21,10 @@ from p2p_data.errors import UserError
 from p2p_data.store import committed_episodes, open_store
 from p2p_data.version import package_version
 from p2p_models.affordance import AffordanceConfig, AffordanceModel
+from p2p_models.gt_state import GTStateConfig, GTStateMLP
 
 KIND = "p2p-affordance"
+GT_STATE_KIND = "p2p-gt-state"
 
 
 @dataclass(frozen=True)
@@ -40,16 +42,40 @@ class DatasetIdentity:
                    len(committed_episodes(store)))
 
 
-def save_affordance(path: Path, model: AffordanceModel, seeds: dict[str, int],
-                    datasets: list[DatasetIdentity], training: dict[str, Any] | None = None,
-                    metrics: dict[str, Any] | None = None) -> None:
-    """Write a checkpoint (module docstring)."""
+def save_model(path: Path, kind: str, model: torch.nn.Module, config: Any,
+               seeds: dict[str, int], datasets: list[DatasetIdentity],
+               training: dict[str, Any] | None = None,
+               metrics: dict[str, Any] | None = None) -> None:
+    """Write a checkpoint of ``kind`` (module docstring); ``config`` a config dataclass."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    torch.save({"kind": KIND, "state_dict": model.state_dict(), "config": to_dict(model.cfg),
+    torch.save({"kind": kind, "state_dict": model.state_dict(), "config": to_dict(config),
                 "seeds": dict(seeds), "datasets": [to_dict(d) for d in datasets],
                 "training": training or {}, "metrics": metrics or {},
                 "package_version": package_version()}, path)
+
+
+def save_affordance(path: Path, model: AffordanceModel, seeds: dict[str, int],
+                    datasets: list[DatasetIdentity], training: dict[str, Any] | None = None,
+                    metrics: dict[str, Any] | None = None) -> None:
+    """Write an affordance checkpoint (module docstring)."""
+    save_model(path, KIND, model, model.cfg, seeds, datasets, training, metrics)
+
+
+def save_gt_state(path: Path, model: GTStateMLP, seeds: dict[str, int],
+                  datasets: list[DatasetIdentity], training: dict[str, Any] | None = None,
+                  metrics: dict[str, Any] | None = None) -> None:
+    """Write a GT-State MLP checkpoint (its action mean and deviation are in the weights)."""
+    save_model(path, GT_STATE_KIND, model, model.cfg, seeds, datasets, training, metrics)
+
+
+def load_gt_state(path: Path) -> tuple[GTStateMLP, dict[str, Any]]:
+    """The GT-State MLP (eval mode) and the checkpoint's other contents."""
+    ckpt = read_checkpoint(path, GT_STATE_KIND, "GT-State MLP")
+    model = GTStateMLP(from_dict(GTStateConfig, ckpt["config"]))
+    model.load_state_dict(ckpt["state_dict"])
+    ckpt["datasets"] = [from_dict(DatasetIdentity, d) for d in ckpt["datasets"]]
+    return model.eval(), ckpt
 
 
 def read_checkpoint(path: Path, kind: str, what: str, hint: str = "") -> dict[str, Any]:

@@ -32,6 +32,8 @@ def test_store_and_live_scene_give_the_same_agent_input(block_store):
     assert np.allclose(stored.truth.T_world_goal, live.truth.T_world_goal, atol=1e-9)
     assert np.allclose(stored.truth.mesh_world.vertices, live.truth.mesh_world.vertices,
                        atol=1e-6)
+    assert np.allclose(stored.truth.body_poses, live.truth.body_poses, atol=1e-6)
+    assert stored.truth.body_kinds == live.truth.body_kinds == ("table", "block", "fixture")
     assert stored.support_z == live.support_z == 0.0
     assert np.allclose(stored.view_target, BLOCK_VIEW_TARGET)
     assert np.allclose(live.view_target, BLOCK_VIEW_TARGET)
