@@ -19,11 +19,12 @@ import torch
 from tqdm import tqdm
 
 from p2p_bench.rollout import Choice, Decider
+from p2p_bench.training import first_episodes
 from p2p_data.agent_input import AgentInput, from_store
 from p2p_data.attempt import Attempt
 from p2p_data.errors import UserError
 from p2p_data.object_library import ObjectLibrary
-from p2p_data.store import Store, committed_episodes, open_store, read_arrays
+from p2p_data.store import Store, open_store, read_arrays
 from p2p_data.workspace import Workspace
 from p2p_models.checkpoints import DatasetIdentity, save_gt_state
 from p2p_models.gt_state import (
@@ -67,12 +68,7 @@ def train_gt_state(data: list[str], episodes: int, seed: int, steps: int, out: P
     xs, ys, idents, n_eps = [], [], [], 0
     for path in data:
         store = open_store(Path(path), mode="r")
-        ids = sorted(committed_episodes(store))
-        if episodes > len(ids):
-            raise UserError(f"{store.path} holds {len(ids)} committed episodes, fewer than the "
-                            f"{episodes} asked for; generate more with p2p-gen --resume")
-        ids = ids if episodes == -1 else ids[:episodes]
-        x, y, n = collect_pairs(store, ids, cfg, progress)
+        x, y, n = collect_pairs(store, first_episodes(store, episodes), cfg, progress)
         xs.append(x)
         ys.append(y)
         n_eps += n

@@ -118,12 +118,14 @@ def _attempt_samples(c: Candidates, a: dict[str, np.ndarray]) -> list[MapSample]
     return out
 
 
-def _store_episodes(store: Store, cfg: TrainRunConfig) -> list[int]:
+def first_episodes(store: Store, n: int) -> list[int]:
+    """The first ``n`` committed episodes of ``store`` (all for -1); a one-line error if it
+    holds fewer."""
     ids = sorted(committed_episodes(store))
-    if cfg.episodes > len(ids):
+    if n > len(ids):
         raise UserError(f"{store.path} holds {len(ids)} committed episodes, fewer than the "
-                        f"{cfg.episodes} asked for; generate more with p2p-gen --resume")
-    return ids if cfg.episodes == -1 else ids[:cfg.episodes]
+                        f"{n} asked for; generate more with p2p-gen --resume")
+    return ids if n == -1 else ids[:n]
 
 
 def collect_stored(store: Store, cfg: TrainRunConfig, progress: bool = True) -> Collected:
@@ -134,7 +136,7 @@ def collect_stored(store: Store, cfg: TrainRunConfig, progress: bool = True) -> 
         raise UserError(f"{store.path} stores no attempts to learn from; make it with "
                         f"p2p-gen --attempts K (K >= 1)")
     out, lib = Collected(), ObjectLibrary("hull")
-    for i in tqdm(_store_episodes(store, cfg), desc="labelling episodes", unit="ep",
+    for i in tqdm(first_episodes(store, cfg.episodes), desc="labelling episodes", unit="ep",
                   disable=not progress):
         inp = from_store(store, i, lib)
         c = make_candidates(inp, cfg.candidates(), np.random.default_rng([inp.seed, DATA_STREAM]))
@@ -213,7 +215,7 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
     n_demos = counts["episodes"] if cfg.data else 0
     save_affordance(out, model, {"train": cfg.seed},
                     [DatasetIdentity(str(st.path), st.attrs["config_sha256"],
-                                     len(_store_episodes(st, cfg))) for st in stores],
+                                     len(first_episodes(st, cfg.episodes))) for st in stores],
                     {**to_dict(cfg), "n_demos": n_demos, "candidates": to_dict(cfg.candidates())},
                     metrics)
     return metrics

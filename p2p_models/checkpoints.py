@@ -71,11 +71,7 @@ def save_gt_state(path: Path, model: GTStateMLP, seeds: dict[str, int],
 
 def load_gt_state(path: Path) -> tuple[GTStateMLP, dict[str, Any]]:
     """The GT-State MLP (eval mode) and the checkpoint's other contents."""
-    ckpt = read_checkpoint(path, GT_STATE_KIND, "GT-State MLP")
-    model = GTStateMLP(from_dict(GTStateConfig, ckpt["config"]))
-    model.load_state_dict(ckpt["state_dict"])
-    ckpt["datasets"] = [from_dict(DatasetIdentity, d) for d in ckpt["datasets"]]
-    return model.eval(), ckpt
+    return _load_model(path, GT_STATE_KIND, "GT-State MLP", GTStateMLP, GTStateConfig)
 
 
 def read_checkpoint(path: Path, kind: str, what: str, hint: str = "") -> dict[str, Any]:
@@ -96,10 +92,15 @@ def read_checkpoint(path: Path, kind: str, what: str, hint: str = "") -> dict[st
     return ckpt
 
 
-def load_affordance(path: Path) -> tuple[AffordanceModel, dict[str, Any]]:
-    """The model (eval mode) and the checkpoint's other contents."""
-    ckpt = read_checkpoint(path, KIND, "affordance")
-    model = AffordanceModel(from_dict(AffordanceConfig, ckpt["config"]))
+def _load_model(path: Path, kind: str, what: str, model_cls: type, cfg_cls: type
+                ) -> tuple[Any, dict[str, Any]]:
+    ckpt = read_checkpoint(path, kind, what)
+    model = model_cls(from_dict(cfg_cls, ckpt["config"]))
     model.load_state_dict(ckpt["state_dict"])
     ckpt["datasets"] = [from_dict(DatasetIdentity, d) for d in ckpt["datasets"]]
     return model.eval(), ckpt
+
+
+def load_affordance(path: Path) -> tuple[AffordanceModel, dict[str, Any]]:
+    """The model (eval mode) and the checkpoint's other contents."""
+    return _load_model(path, KIND, "affordance", AffordanceModel, AffordanceConfig)

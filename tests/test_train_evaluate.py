@@ -75,9 +75,10 @@ def test_shelf_trial_and_error_online(tmp_path, capsys):
     assert bench_main(["train", "--task", "shelf", "--online", "1", "--epsilon", "1.0",
                        "--updates", "1", "--batch", "1", "--out", str(ckpt),
                        "--no-progress"]) == 0
-    assert "online 0/1 successes" in capsys.readouterr().out or ckpt.exists()
+    out = capsys.readouterr().out
     _, meta = load_affordance(ckpt)
-    assert meta["metrics"]["online"]["episodes"] == 1
+    online = meta["metrics"]["online"]
+    assert online["episodes"] == 1 and f"online {online['successes']}/1 successes" in out
     assert meta["training"]["n_demos"] == 0
 
 
