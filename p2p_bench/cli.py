@@ -33,11 +33,16 @@ from p2p_bench.shell_bench import (
 )
 from p2p_bench.tasks_bench import TaskBenchConfig, format_task_timings, run_task_bench
 from p2p_bench.training import TrainRunConfig, train_pick2place
+from p2p_bench.transporter_run import train_transporter
 from p2p_data.cli.common import run
 from p2p_data.errors import UserError
 from p2p_models.affordance_training import AffordanceTrainConfig
+from p2p_models.gt_state import GTStateTrainConfig
 from p2p_models.shell_data import ShellDataConfig
 from p2p_models.shell_net import ShellTrainConfig
+from p2p_models.transporter_training import TransporterTrainConfig
+
+TRAIN_METHODS = ("pick2place", "gt-state", "transporter")
 
 PROG = "p2p-bench"
 
@@ -175,16 +180,22 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
                                     "model, optionally continue with epsilon-greedy trial and "
                                     "error in the simulator, and write the checkpoint.",
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    tr.add_argument("--method", choices=("pick2place", "gt-state"), default="pick2place")
+    tr.add_argument("--method", choices=TRAIN_METHODS, default="pick2place")
     tr.add_argument("--task", choices=("block-insertion", "shelf"), default=d.task)
     tr.add_argument("--data", type=Path, nargs="*", default=[], metavar="STORE",
                     help="episode stores made by p2p-gen")
     tr.add_argument("--episodes", type=int, default=d.episodes,
                     help="first N committed episodes per store (the number of demos); -1 all")
-    tr.add_argument("--steps", type=int, default=o.steps, help="optimiser steps on stored data")
+    tr.add_argument("--steps", type=int, help="optimiser steps on stored data (default: "
+                    f"pick2place {o.steps}, gt-state {GTStateTrainConfig().steps}, "
+                    f"transporter {TransporterTrainConfig().steps})")
     tr.add_argument("--batch", type=int, default=o.batch, help="labelled maps per step")
-    tr.add_argument("--lr", type=float, default=o.lr, help="Adam learning rate")
+    tr.add_argument("--lr", type=float, help="Adam learning rate (default: pick2place "
+                    f"{o.lr}, gt-state {GTStateTrainConfig().lr}, transporter "
+                    f"{TransporterTrainConfig().lr})")
     tr.add_argument("--seed", type=int, default=d.seed, help="training seed")
+    tr.add_argument("--no-augment", action="store_true",
+                    help="transporter: no SE(2) augmentation (to check that it overfits)")
     tr.add_argument("--online", type=int, default=0, metavar="N",
                     help="episodes of online trial and error after the stored data")
     tr.add_argument("--setting", default=d.online_setting,
@@ -217,17 +228,36 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
-def _train(args: argparse.Namespace) -> None:
+def _train_baseline(args: argparse.Namespace) -> None:
+    if not args.data:
+        raise UserError(f"{args.method} learns from stores only: give --data STORE")
+    if args.online:
+        raise UserError(f"{args.method} learns from stored attempts only; drop --online")
+    data, progress = [str(p) for p in args.data], not args.no_progress
     if args.method == "gt-state":
-        if not args.data:
-            raise UserError("gt-state learns from stores only: give --data STORE")
-        m = train_gt_state([str(p) for p in args.data], args.episodes, args.seed, args.steps,
-                           args.out, progress=not args.no_progress)
-        print(f"gt-state: {m['samples']} successful attempts from {m['episodes']} stored "
-              f"episodes; NLL {m['first_loss']:.3f} -> {m['final_loss']:.3f}; "
-              f"{m['seconds']:.0f} s; checkpoint {args.out}")
+        d = GTStateTrainConfig()
+        m = train_gt_state(data, args.episodes, args.seed, args.steps or d.steps, args.out,
+                           progress=progress)
+        what = "NLL"
+    else:
+        d = TransporterTrainConfig()
+        train = TransporterTrainConfig(steps=args.steps or d.steps, lr=args.lr or d.lr,
+                                       augment=not args.no_augment)
+        m = train_transporter(data, args.task, args.episodes, args.seed, train, args.out,
+                              progress=progress)
+        what = "loss"
+    print(f"{args.method}: {m['samples']} successful attempts from {m['episodes']} stored "
+          f"episodes; {what} {m['first_loss']:.3f} -> {m['final_loss']:.3f}; "
+          f"{m['seconds']:.0f} s; checkpoint {args.out}")
+
+
+def _train(args: argparse.Namespace) -> None:
+    if args.method != "pick2place":
+        _train_baseline(args)
         return
-    optim = AffordanceTrainConfig(steps=args.steps, batch=args.batch, lr=args.lr)
+    d = AffordanceTrainConfig()
+    optim = AffordanceTrainConfig(steps=d.steps if args.steps is None else args.steps,
+                                  batch=args.batch, lr=args.lr or d.lr)
     cfg = TrainRunConfig(task=args.task, data=tuple(str(p) for p in args.data),
                          episodes=args.episodes, seed=args.seed, optim=optim,
                          online_episodes=args.online, online_setting=args.setting,

@@ -2,8 +2,8 @@
 
 Test episodes are those of the ``test`` split (:func:`p2p_data.seeding.episode_seed`), which
 never share a seed with training episodes; episode ``i`` is the same scene whatever else
-runs. Methods (:data:`METHODS`): a Pick2Place or GT-State MLP checkpoint, or ``oracle`` (ground
-truth's choice among Pick2Place's candidates).
+runs. Methods (:data:`METHODS`): a Pick2Place, GT-State MLP or TransporterNet-SE(3)
+checkpoint, or ``oracle`` (ground truth's choice among Pick2Place's candidates).
 
 Each row (:data:`COLUMNS`) holds the method, the table (task), the setting, the number of
 demonstrations and the training seed (from the checkpoint), the episode index and seed,
@@ -27,6 +27,7 @@ from tqdm import tqdm
 
 from p2p_bench.gt_state_run import gt_state_decider
 from p2p_bench.rollout import Decider, model_decider, oracle_decider, rollout
+from p2p_bench.transporter_run import transporter_decider
 from p2p_data.config import require, to_dict
 from p2p_data.errors import UserError
 from p2p_data.gen_config import GenConfig
@@ -34,9 +35,9 @@ from p2p_data.object_library import ObjectLibrary
 from p2p_data.seeding import episode_seed
 from p2p_data.version import package_version
 from p2p_models.candidates import CandidateConfig
-from p2p_models.checkpoints import load_affordance, load_gt_state
+from p2p_models.checkpoints import load_affordance, load_gt_state, load_transporter
 
-METHODS = ("pick2place", "gt-state", "oracle")
+METHODS = ("pick2place", "gt-state", "transporter", "oracle")
 """``oracle``: ground truth's choice among Pick2Place's own candidates
 (:func:`p2p_bench.rollout.oracle_decider`); it needs no checkpoint."""
 COLUMNS = ("method", "table", "setting", "n_demos", "train_seed", "episode", "episode_seed",
@@ -86,6 +87,12 @@ def _decider(cfg: EvalConfig, checkpoint: Path | None) -> tuple[Decider, dict[st
     if cfg.method == "gt-state":
         gt, ckpt = load_gt_state(checkpoint)
         return gt_state_decider(gt), ckpt
+    if cfg.method == "transporter":
+        tn, ckpt = load_transporter(checkpoint)
+        trained = ckpt["training"].get("task")
+        if trained != cfg.task:
+            raise UserError(f"{checkpoint} was trained on {trained}, not {cfg.task}")
+        return transporter_decider(tn, cfg.task), ckpt
     model, ckpt = load_affordance(checkpoint)
     return model_decider(model, cand), ckpt
 

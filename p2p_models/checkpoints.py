@@ -1,6 +1,7 @@
 """Checkpoints of trained models: weights, config, seeds and the data's identity.
 
-One ``torch.save`` file holding ``kind`` ("p2p-affordance", "p2p-gt-state"), the weights,
+One ``torch.save`` file holding ``kind`` ("p2p-affordance", "p2p-gt-state",
+"p2p-transporter"), the weights,
 the model config, the training seeds and any training config (JSON-ready dicts), the package
 version, and the identity of each dataset trained on: its path, ``config_sha256`` (the
 store's identity, :mod:`p2p_data.store`) and the number of committed episodes used, so a
@@ -22,9 +23,11 @@ from p2p_data.store import committed_episodes, open_store
 from p2p_data.version import package_version
 from p2p_models.affordance import AffordanceConfig, AffordanceModel
 from p2p_models.gt_state import GTStateConfig, GTStateMLP
+from p2p_models.transporter import TransporterConfig, TransporterSE3
 
 KIND = "p2p-affordance"
 GT_STATE_KIND = "p2p-gt-state"
+TRANSPORTER_KIND = "p2p-transporter"
 
 
 @dataclass(frozen=True)
@@ -72,6 +75,19 @@ def save_gt_state(path: Path, model: GTStateMLP, seeds: dict[str, int],
 def load_gt_state(path: Path) -> tuple[GTStateMLP, dict[str, Any]]:
     """The GT-State MLP (eval mode) and the checkpoint's other contents."""
     return _load_model(path, GT_STATE_KIND, "GT-State MLP", GTStateMLP, GTStateConfig)
+
+
+def save_transporter(path: Path, model: TransporterSE3, seeds: dict[str, int],
+                     datasets: list[DatasetIdentity], training: dict[str, Any] | None = None,
+                     metrics: dict[str, Any] | None = None) -> None:
+    """Write a TransporterNet-SE(3) checkpoint (its pick depth is in the weights)."""
+    save_model(path, TRANSPORTER_KIND, model, model.cfg, seeds, datasets, training, metrics)
+
+
+def load_transporter(path: Path) -> tuple[TransporterSE3, dict[str, Any]]:
+    """TransporterNet-SE(3) (eval mode) and the checkpoint's other contents."""
+    return _load_model(path, TRANSPORTER_KIND, "TransporterNet-SE(3)", TransporterSE3,
+                       TransporterConfig)
 
 
 def read_checkpoint(path: Path, kind: str, what: str, hint: str = "") -> dict[str, Any]:

@@ -55,8 +55,9 @@ def five_demos(tmp_path_factory):
     return out
 
 
-def test_the_one_net_variant_overfits_five_demos(five_demos):
-    cfg = GTStateConfig(steps=1)
+@pytest.mark.parametrize("chain", [1, 3])
+def test_both_variants_overfit_five_demos(five_demos, chain):
+    cfg = GTStateConfig(steps=chain)
     store = open_store(five_demos, mode="r")
     x, y, _ = collect_pairs(store, sorted(committed_episodes(store)), cfg, progress=False)
     assert len(x) == 5
