@@ -228,6 +228,12 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
+def _given(value: float | None, default: float) -> float:
+    """A flag's value, or the method's default where it was not given (0 stays 0, so the
+    config refuses it)."""
+    return default if value is None else value
+
+
 def _train_baseline(args: argparse.Namespace) -> None:
     if not args.data:
         raise UserError(f"{args.method} learns from stores only: give --data STORE")
@@ -236,13 +242,13 @@ def _train_baseline(args: argparse.Namespace) -> None:
     data, progress = [str(p) for p in args.data], not args.no_progress
     if args.method == "gt-state":
         d = GTStateTrainConfig()
-        m = train_gt_state(data, args.episodes, args.seed, args.steps or d.steps, args.out,
-                           progress=progress)
+        m = train_gt_state(data, args.episodes, args.seed, int(_given(args.steps, d.steps)),
+                           args.out, progress=progress, lr=_given(args.lr, d.lr))
         what = "NLL"
     else:
         d = TransporterTrainConfig()
-        train = TransporterTrainConfig(steps=args.steps or d.steps, lr=args.lr or d.lr,
-                                       augment=not args.no_augment)
+        train = TransporterTrainConfig(steps=int(_given(args.steps, d.steps)),
+                                       lr=_given(args.lr, d.lr), augment=not args.no_augment)
         m = train_transporter(data, args.task, args.episodes, args.seed, train, args.out,
                               progress=progress)
         what = "loss"
@@ -256,8 +262,8 @@ def _train(args: argparse.Namespace) -> None:
         _train_baseline(args)
         return
     d = AffordanceTrainConfig()
-    optim = AffordanceTrainConfig(steps=d.steps if args.steps is None else args.steps,
-                                  batch=args.batch, lr=args.lr or d.lr)
+    optim = AffordanceTrainConfig(steps=int(_given(args.steps, d.steps)), batch=args.batch,
+                                  lr=_given(args.lr, d.lr))
     cfg = TrainRunConfig(task=args.task, data=tuple(str(p) for p in args.data),
                          episodes=args.episodes, seed=args.seed, optim=optim,
                          online_episodes=args.online, online_setting=args.setting,

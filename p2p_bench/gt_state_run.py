@@ -60,8 +60,8 @@ def collect_pairs(store: Store, episodes: list[int], cfg: GTStateConfig,
 
 
 def train_gt_state(data: list[str], episodes: int, seed: int, steps: int, out: Path,
-                   model_cfg: GTStateConfig | None = None, progress: bool = True
-                   ) -> dict[str, Any]:
+                   model_cfg: GTStateConfig | None = None, progress: bool = True,
+                   lr: float = GTStateTrainConfig.lr) -> dict[str, Any]:
     """Fit the baseline on the stores' successful attempts; write its checkpoint."""
     start = time.perf_counter()
     cfg = model_cfg or GTStateConfig()
@@ -79,7 +79,7 @@ def train_gt_state(data: list[str], episodes: int, seed: int, steps: int, out: P
     with torch.random.fork_rng():
         torch.manual_seed(seed)
         model = GTStateMLP(cfg)
-    train = GTStateTrainConfig(steps=steps)
+    train = GTStateTrainConfig(steps=steps, lr=lr)
     losses = fit_gt_state(model, x, y, train, np.random.default_rng([seed, 0x67747374]))
     metrics = {"episodes": n_eps, "samples": len(x), "first_loss": losses[0],
                "final_loss": float(np.mean(losses[-50:])), "seconds": time.perf_counter() - start}

@@ -60,10 +60,14 @@ def test_train_and_evaluate_transporter(five_demos, tmp_path, capsys):
     assert "trained on block-insertion, not shelf" in capsys.readouterr().err
 
 
-def test_transporter_refuses_online_training(five_demos, tmp_path, capsys):
+def test_transporter_refuses_online_training_and_bad_numbers(five_demos, tmp_path, capsys):
     assert bench_main(["train", "--method", "transporter", "--data", str(five_demos),
                        "--online", "2", "--out", str(tmp_path / "x.pt")]) == 2
     assert "drop --online" in capsys.readouterr().err
+    for flag in ("--steps", "--lr"):
+        assert bench_main(["train", "--method", "transporter", "--data", str(five_demos),
+                           flag, "0", "--out", str(tmp_path / "x.pt"), "--no-progress"]) == 2
+        assert "must be >= 1 and lr > 0" in capsys.readouterr().err
 
 
 def test_shelf_learns_from_successful_attempts_only(tmp_path, capsys):
