@@ -179,7 +179,7 @@ def _worker_init() -> None:
 
 def _results(cfg: GenConfig, units: list[list[int]], workers: int
              ) -> Iterator[list[EpisodeRecord]]:
-    if workers == 1 or len(units) == 1:
+    if workers == 1 or len(units) <= 1:  # nothing left to make needs no pool
         for unit in units:
             yield make_unit(cfg, unit)
         return

@@ -82,6 +82,8 @@ def test_existing_stores_are_never_mixed_or_overwritten_silently(block_store, tm
     assert "--resume" in capsys.readouterr().err
     assert gen_main([*block_args(copy), "--resume"]) == 0  # complete: nothing to make
     assert "made 0 episodes" in capsys.readouterr().out
+    assert gen_main([*block_args(copy, workers=2), "--resume"]) == 0  # and no worker pool
+    assert "made 0 episodes" in capsys.readouterr().out
     other = [*block_args(copy), "--seed", "9"]
     assert gen_main([*other, "--resume"]) == 2
     err = capsys.readouterr().err

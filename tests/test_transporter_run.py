@@ -16,7 +16,7 @@ from p2p_data.store import committed_episodes, open_store, read_arrays
 from p2p_models.checkpoints import load_transporter
 from p2p_models.heightmap import HeightmapConfig
 
-OVERFIT_STEPS = 1500
+OVERFIT_STEPS = 2000
 
 
 @pytest.fixture(scope="module")
@@ -90,13 +90,11 @@ def test_shelf_learns_from_successful_attempts_only(tmp_path, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 9 open: measured loss 27.4 -> 0.075 but 3/5 "
-                   "scenes solved (place height 7.5 mm low on the two misses); remove this "
-                   "mark when it passes")
 def test_transporter_overfits_five_demos_and_solves_their_scenes(tmp_path, capsys):
     """The issue's overfit check: 5 ID demos (full captures), the loss falls by >= 90% and
-    the trained networks solve >= 4 of the 5 training scenes in the simulator. About 20
-    minutes on 2 cores."""
+    the trained networks solve >= 4 of the 5 training scenes in the simulator. Measured
+    (results/transporter-block-id-5-overfit/run-2000.log): loss 27.4 -> 0.027, 5/5 solved.
+    About 15-25 minutes on 2 cores."""
     demos, ckpt = tmp_path / "demos", tmp_path / "tn.pt"
     assert gen_main(["--task", "block-insertion", "--n", "5", "--setting", "id", "--out",
                      str(demos), "--no-progress"]) == 0
