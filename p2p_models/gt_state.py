@@ -2,7 +2,8 @@
 
 Input (:func:`featurise`): every body but the floor and tables, in body-id order, as
 ``[x, y, z, roll, pitch, yaw]`` (m, rad; pybullet Euler angles, :mod:`p2p_data.geometry`),
-featurised as ``[v, cos v, sin v]`` and zero-padded to ``max_objects`` bodies.
+featurised as ``[v, cos v, sin v]`` and padded with zeros (all 18 features of an empty slot)
+to ``max_objects`` bodies.
 
 Output (:data:`ACTION_DIMS`): the pick ``(x, y, z, theta)``, a top-down grasp (palm normal
 straight down, yawed by theta), and the place pose of the gripper ``(x, y, z, roll, pitch,
@@ -21,6 +22,8 @@ Departures from Ravens, and why:
 * the pick has a height: Ravens reads it from its heightmap, a ground-truth agent has none,
   and our gripper needs it;
 * targets are standardised: the place height and angles span very different ranges;
+* a fixed input width for scenes with different numbers of bodies (Ravens' tasks each have
+  a fixed count): empty slots are zeros, so they add nothing to the first layer;
 * grasps from shelf attempts that are not top-down are projected to top-down (their yaw).
 """
 
@@ -35,6 +38,7 @@ from torch import nn
 
 from p2p_data.config import require
 from p2p_data.geometry import euler_to_matrix, make_transform, matrix_to_euler
+from p2p_data.schema import MAX_BODIES
 
 ACTION_DIMS = ("pick_x", "pick_y", "pick_z", "pick_theta", "place_x", "place_y", "place_z",
                "place_roll", "place_pitch", "place_yaw")
@@ -47,7 +51,11 @@ CHAIN = ((0, 1, 2, 3), (4, 5, 9), (6, 7, 8))
 class GTStateConfig:
     """Sizes of the baseline (module docstring)."""
 
-    max_objects: int = 8
+    max_objects: int = MAX_BODIES - len(STATIC_KINDS)
+    """Non-static bodies featurised: every body a stored episode can hold (the store has
+    :data:`p2p_data.schema.MAX_BODIES` slots, floor and table among them), so no scene of
+    either task is refused (a shelf test scene has the shelf, the target and up to 9
+    objects)."""
     hidden: int = 128
     mixtures: int = 26
     dropout: float = 0.1
@@ -71,10 +79,11 @@ def featurise(poses: np.ndarray, kinds: tuple[str, ...], max_objects: int) -> np
             for T, k in zip(poses, kinds, strict=True) if k not in STATIC_KINDS]
     if len(rows) > max_objects:
         raise ValueError(f"{len(rows)} objects do not fit max_objects = {max_objects}")
-    v = np.zeros((max_objects, 6))
+    f = np.zeros((max_objects, 18))
     if rows:
-        v[:len(rows)] = np.stack(rows)
-    return np.concatenate([v, np.cos(v), np.sin(v)], axis=1).reshape(-1).astype(np.float32)
+        v = np.stack(rows)
+        f[:len(rows)] = np.concatenate([v, np.cos(v), np.sin(v)], axis=1)
+    return f.reshape(-1).astype(np.float32)
 
 
 def action_of(T_pick: np.ndarray, T_place: np.ndarray) -> np.ndarray:

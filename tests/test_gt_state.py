@@ -12,6 +12,7 @@ from p2p_bench.cli import main as bench_main
 from p2p_bench.gt_state_run import collect_pairs
 from p2p_data.cli.gen import main as gen_main
 from p2p_data.geometry import euler_to_matrix, make_transform
+from p2p_data.schema import MAX_BODIES
 from p2p_data.store import committed_episodes, open_store
 from p2p_models.checkpoints import load_gt_state
 from p2p_models.gt_state import (
@@ -31,9 +32,17 @@ def test_features_are_pose_cos_sin_without_static_bodies():
     f = featurise(np.stack([table, block]), ("table", "block"), 2).reshape(2, 3, 6)
     v = np.array([0.5, 0.1, 0.02, 0.0, 0.0, 0.3])
     assert np.allclose(f[0], [v, np.cos(v), np.sin(v)], atol=1e-6)
-    assert np.allclose(f[1], [np.zeros(6), np.ones(6), np.zeros(6)])  # padding
+    assert np.allclose(f[1], 0.0)  # an empty slot adds nothing
     with pytest.raises(ValueError, match="max_objects"):
         featurise(np.stack([block, block]), ("block", "fixture"), 1)
+
+
+def test_every_body_a_store_can_hold_is_featurised():
+    # a shelf test scene has the shelf, the target and up to 9 objects: more than 8
+    kinds = ("floor", "table", "shelf", "target_object", *["object"] * (MAX_BODIES - 4))
+    poses = np.stack([np.eye(4)] * MAX_BODIES)
+    f = featurise(poses, kinds, GTStateConfig().max_objects)
+    assert f.shape == (GTStateConfig().features,) == ((MAX_BODIES - 2) * 18,)
 
 
 def test_actions_round_trip_through_poses():
@@ -67,7 +76,7 @@ def test_both_variants_overfit_five_demos(five_demos, chain):
     X = torch.from_numpy(x)
     fit_gt_state(model, x, y, GTStateTrainConfig(steps=1), np.random.default_rng(0))
     before = float(((model.act(X).numpy() - y) ** 2 / model.std.numpy() ** 2).mean())
-    losses = fit_gt_state(model, x, y, GTStateTrainConfig(steps=1500, lr=1e-3),
+    losses = fit_gt_state(model, x, y, GTStateTrainConfig(steps=3000, lr=1e-3),
                           np.random.default_rng(0))
     after = float(((model.act(X).numpy() - y) ** 2 / model.std.numpy() ** 2).mean())
     assert after <= 0.1 * before  # the chosen actions' error falls by at least 90%
