@@ -180,6 +180,10 @@ class Progress:
         self.say(f"[{self.done}/{self.total}] {what} (elapsed {_hms(spent)}{eta})")
 
 
+def _say(line: str) -> None:
+    print(line, flush=True)  # flushed: a run's log is followed while it runs
+
+
 def _hms(s: float) -> str:
     s = int(s)
     return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
@@ -187,7 +191,7 @@ def _hms(s: float) -> str:
 
 def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...] = METHOD_ORDER,
               seeds: tuple[int, ...] | None = None, hours: float | None = None,
-              progress: bool = True, say: Callable[[str], None] = print) -> dict[str, int]:
+              progress: bool = True, say: Callable[[str], None] = _say) -> dict[str, int]:
     """Every cell of ``table`` (module docstring); counts of stages run, cached, skipped and
     left for a later run."""
     if table not in COLUMNS:

@@ -18,6 +18,10 @@ The store is opened lazily in each process that reads it, so the Dataset is fork
 and works with ``DataLoader(num_workers=...)``; nothing is read until an item is asked for.
 ``cache=True`` copies the store's compressed files into RAM (per process) on first use and
 decodes from there: for training on stores that fit in memory compressed.
+
+Every array read is checked against the CRC-32 its commit marker recorded (``verify=True``,
+the default; about 3 ms per full episode): a damaged chunk raises a :class:`UserError`
+naming the store, the episode and the array, never returns wrong values.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from torch.utils.data import Dataset
 from zarr.core.buffer import default_buffer_prototype
 from zarr.storage import MemoryStore
 
+from p2p_data.commits import array_crc
 from p2p_data.errors import UserError
 from p2p_data.schema import decode_depth
 from p2p_data.store import ZARR_DIR, committed_episodes, open_store
@@ -51,7 +56,7 @@ class EpisodeDataset(Dataset):
     """Committed episodes of the store at ``path`` (module docstring for the item layout)."""
 
     def __init__(self, path: str | os.PathLike, keys: Sequence[str] | None = None,
-                 cache: bool = False) -> None:
+                 cache: bool = False, verify: bool = True) -> None:
         store = open_store(Path(path), mode="r")
         names = [s.name for s in store.specs]
         self.keys = list(keys) if keys is not None else names
@@ -64,6 +69,7 @@ class EpisodeDataset(Dataset):
         self.episodes = committed_episodes(store)
         self.indices = sorted(self.episodes)
         self.cache = cache
+        self.verify = verify
         self._K = {"captures/K": torch.tensor(store.attrs["captures_K"], dtype=torch.float64),
                    "object_view/K": torch.tensor(store.attrs["object_view_K"],
                                                  dtype=torch.float64)}
@@ -86,6 +92,20 @@ class EpisodeDataset(Dataset):
             self._pid = os.getpid()
         return self._arrays
 
+    def _read(self, arr: zarr.Array, name: str, index: int) -> np.ndarray:
+        where = f"{self.path}: episode {index}, array {name}"
+        try:
+            a = np.asarray(arr[index])
+        except Exception as exc:  # a damaged chunk can fail in any codec
+            raise UserError(f"{where} cannot be read ({type(exc).__name__}: {exc}); the store "
+                            f"is damaged: p2p-data verify {self.path} lists every bad "
+                            f"episode") from exc
+        want = self.episodes[index]["crc32"].get(name)
+        if self.verify and want is not None and array_crc(a) != want:
+            raise UserError(f"{where} does not match its commit checksum; the store is "
+                            f"damaged: p2p-data verify {self.path} lists every bad episode")
+        return a
+
     def episode_meta(self, i: int) -> dict[str, Any]:
         """Item ``i``'s commit entry: index, seed, checksums, body names, task state,
         attempt outcomes."""
@@ -97,7 +117,7 @@ class EpisodeDataset(Dataset):
         index = self.indices[i]
         item = {"episode/index": torch.tensor(index, dtype=torch.int64), **self._K}
         for name, arr in self._open().items():
-            a = arr[index]
+            a = self._read(arr, name, index)
             if name.endswith("/depth"):
                 a = decode_depth(a)
             item[name] = torch.from_numpy(np.asarray(a))

@@ -6,7 +6,8 @@ the main process alone writes: once all of a shard's episodes are back, it write
 whole and commits it (:mod:`p2p_data.store`). Episode i is a pure function of the config and
 i (:mod:`p2p_data.recording`), so the worker count, the order in which units finish, and
 interruptions never change the arrays. ``resume`` regenerates every shard without a valid
-commit marker and keeps the rest.
+commit marker and keeps the rest. A run holds the store's writer lock
+(:mod:`p2p_data.locks`), so a second local run on the same store is refused at once.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import ctypes
 import multiprocessing
 import os
+import shutil
 import signal
 import sys
 import time
@@ -27,6 +29,7 @@ from p2p_data.commits import remove_temporaries
 from p2p_data.config import require, to_dict
 from p2p_data.errors import UserError
 from p2p_data.gen_config import GenConfig
+from p2p_data.locks import writer_lock
 from p2p_data.object_library import ObjectLibrary
 from p2p_data.recording import EpisodeRecord, record_episode
 from p2p_data.seeding import episode_seed
@@ -128,7 +131,19 @@ def prepare_store(cfg: GenConfig, opts: RunOptions) -> Store:
     elif out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise UserError(f"{out} exists and is not a pick2place store; refusing to write into "
                         f"or delete it (choose another --out)")
-    return create_store(out, cfg)
+    return _create_atomically(out, cfg)
+
+
+def _create_atomically(out: Path, cfg: GenConfig) -> Store:
+    """A new empty store at ``out``, made beside it and renamed into place, so a run killed
+    while creating it leaves no half-made store (the caller holds the writer lock, so a
+    leftover of such a run is removed)."""
+    tmp = out.absolute().parent / f".{out.name}.creating"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    create_store(tmp, cfg)
+    os.replace(tmp, out)  # onto a missing or empty folder
+    return open_store(out)
 
 
 def work_units(cfg: GenConfig, shards: list[int], workers: int) -> list[list[int]]:
@@ -194,7 +209,14 @@ def _results(cfg: GenConfig, units: list[list[int]], workers: int
 
 
 def generate(cfg: GenConfig, opts: RunOptions) -> GenSummary:
-    """Generate (or finish) the dataset ``cfg`` at ``opts.out``; returns what was done."""
+    """Generate (or finish) the dataset ``cfg`` at ``opts.out``, holding its writer lock
+    (:mod:`p2p_data.locks`: a second generator on the same store is refused); returns what
+    was done."""
+    with writer_lock(opts.out):
+        return _generate(cfg, opts)
+
+
+def _generate(cfg: GenConfig, opts: RunOptions) -> GenSummary:
     start = time.perf_counter()
     store = prepare_store(cfg, opts)
     done = committed_shards(store)

@@ -192,12 +192,12 @@ def _place_target(env: SimEnv, lib: ObjectLibrary, rng: np.random.Generator, obj
 def _drop_clutter(env: SimEnv, lib: ObjectLibrary, rng: np.random.Generator, obj: LibraryObject,
                   region: OrientedBox, board_top: float, others: list[int]) -> int | None:
     """Drop one clutter object into the higher level; None if it cannot be fitted."""
-    height = 2 * region.half_extents[2]
+    room = 2 * region.half_extents - (0.0, 0.0, 0.01)
     R = None
-    for _ in range(10):
+    for _ in range(10):  # a rotation whose bounding box fits the region (height with 1 cm)
         R = random_rotation(rng)
         v = obj.mesh.vertices @ R.T
-        if np.ptp(v[:, 2]) + 0.01 <= height:
+        if np.all(np.ptp(v, axis=0) <= room):
             break
     else:
         return None

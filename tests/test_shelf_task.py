@@ -78,6 +78,17 @@ def test_test_scene_uses_ycb_like_and_up_to_nine(library):
     assert all(r.name.startswith("ycb-like/") for r in clutter)
 
 
+def test_clutter_wider_than_the_shelf_in_one_rotation_is_turned_to_fit(library):
+    # test episode 6 draws a YCB-like object whose first rotation that fits the shelf's
+    # height is wider than its depth; that used to end in ValueError (high - low < 0)
+    with SimEnv() as env:
+        s = build_shelf_scene(env, ShelfTaskConfig(), episode_seed(0, "shelf", "test", 6),
+                              library)
+        clutter = [r for r in s.records if r.kind == "object"]
+    assert 5 <= len(clutter) <= 9
+    assert all(s.region.contains(np.array([r.position]))[0] for r in clutter)
+
+
 def test_placement_into_an_occupied_spot_collides(scene, grasp):
     other = next(r for r in scene.records if r.kind == "object")
     out = run_attempt(scene, _attempt_to(scene, grasp, other.position))

@@ -42,14 +42,26 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def index_ranges(indices: list[int]) -> str:
+    """Sorted indices as compact ranges: ``[2, 3, 4, 9]`` -> ``"2-4, 9"``."""
+    runs: list[list[int]] = []
+    for i in sorted(indices):
+        if runs and i == runs[-1][1] + 1:
+            runs[-1][1] = i
+        else:
+            runs.append([i, i])
+    return ", ".join(str(a) if a == b else f"{a}-{b}" for a, b in runs)
+
+
 def _verify(path: Path) -> int:
     report = verify_store(path)
     for index, problems in sorted(report.bad.items()):
         print(f"episode {index}: BAD: {'; '.join(problems)}")
     for marker in report.damaged_markers:
         print(f"damaged commit marker {marker} (its shard counts as uncommitted)")
-    tail = (f"; {len(report.uncommitted)} episodes not committed (finish with p2p-gen ... "
-            f"--resume)" if report.uncommitted else "")
+    tail = (f"; {len(report.uncommitted)} episodes not committed: "
+            f"{index_ranges(report.uncommitted)} (finish with p2p-gen ... --resume)"
+            if report.uncommitted else "")
     verdict = "OK" if report.ok else f"{len(report.bad)} bad episodes"
     print(f"{path}: {report.checked} committed episodes checked, {verdict}{tail}")
     return 0 if report.ok else 1

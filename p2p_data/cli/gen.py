@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from p2p_data.cli.common import human_bytes, run
+from p2p_data.config import to_json
 from p2p_data.gen_config import SETTINGS, TASK_NAMES, GenConfig
 from p2p_data.generate import GenSummary, RunOptions, default_workers, generate
 from p2p_data.seeding import SPLITS
@@ -51,6 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--renderer", choices=("auto", "tiny", "egl"), default="auto",
                    help="pybullet renderer: tiny (CPU), egl (OpenGL), auto (egl with a GPU)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--dry-run", action="store_true",
+                   help="check the arguments and print the dataset config as JSON; generate "
+                        "nothing")
     return p
 
 
@@ -76,6 +80,10 @@ def summary_line(s: GenSummary) -> str:
 
 def _handle(args: argparse.Namespace) -> int:
     cfg, opts = config_from_args(args)
+    if args.dry_run:
+        print(f"{opts.out}: {cfg.n} episodes in {cfg.n_shards} shards, {opts.workers} "
+              f"workers\n{to_json(cfg)}")
+        return 0
     try:
         summary = generate(cfg, opts)
     except KeyboardInterrupt:
