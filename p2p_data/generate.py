@@ -6,7 +6,8 @@ the main process alone writes: once all of a shard's episodes are back, it write
 whole and commits it (:mod:`p2p_data.store`). Episode i is a pure function of the config and
 i (:mod:`p2p_data.recording`), so the worker count, the order in which units finish, and
 interruptions never change the arrays. ``resume`` regenerates every shard without a valid
-commit marker and keeps the rest. A run holds the store's writer lock
+commit marker and keeps the rest. With ``scheduler``, the shards are made and written on a
+Dask cluster instead (:mod:`p2p_data.cluster`). A run holds the store's writer lock
 (:mod:`p2p_data.locks`), so a second local run on the same store is refused at once.
 """
 
@@ -19,12 +20,13 @@ import shutil
 import signal
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 from tqdm import tqdm
 
+from p2p_data.cluster import generate_on_cluster
 from p2p_data.commits import remove_temporaries
 from p2p_data.config import require, to_dict
 from p2p_data.errors import UserError
@@ -70,6 +72,9 @@ class RunOptions:
     overwrite: bool = False
     """Delete an existing store at ``out`` first."""
     progress: bool = True
+    scheduler: str | None = None
+    """Address of a Dask scheduler: make the shards there (:mod:`p2p_data.cluster`);
+    ``workers`` is then unused."""
 
     def __post_init__(self) -> None:
         require(self.workers >= 1, f"workers must be >= 1, got {self.workers}")
@@ -208,6 +213,19 @@ def _results(cfg: GenConfig, units: list[list[int]], workers: int
         pool.join()
 
 
+def _generate_here(cfg: GenConfig, store: Store, todo: list[int], workers: int,
+                   done: Callable[[int], None]) -> None:
+    """Make ``todo``'s episodes in local worker processes; this process writes each shard
+    once all its episodes are back."""
+    pending: dict[int, list[EpisodeRecord]] = {k: [] for k in todo}
+    for records in _results(cfg, work_units(cfg, todo, workers), workers):
+        shard = records[0].index // cfg.episodes_per_shard
+        pending[shard] += records
+        if len(pending[shard]) == len(cfg.shard_range(shard)):
+            write_shard(store, shard, sorted(pending.pop(shard), key=lambda r: r.index))
+        done(len(records))
+
+
 def generate(cfg: GenConfig, opts: RunOptions) -> GenSummary:
     """Generate (or finish) the dataset ``cfg`` at ``opts.out``, holding its writer lock
     (:mod:`p2p_data.locks`: a second generator on the same store is refused); returns what
@@ -221,18 +239,14 @@ def _generate(cfg: GenConfig, opts: RunOptions) -> GenSummary:
     store = prepare_store(cfg, opts)
     done = committed_shards(store)
     todo = [k for k in range(cfg.n_shards) if k not in done]
-    units = work_units(cfg, todo, opts.workers)
-    pending: dict[int, list[EpisodeRecord]] = {k: [] for k in todo}
-    total = sum(len(u) for u in units)
+    total = sum(len(cfg.shard_range(k)) for k in todo)
     bar = tqdm(total=total, desc=f"{cfg.task}/{cfg.split}", unit="ep", disable=not opts.progress,
                dynamic_ncols=True, bar_format=BAR_FORMAT)
     with bar:
-        for records in _results(cfg, units, opts.workers):
-            shard = records[0].index // cfg.episodes_per_shard
-            pending[shard] += records
-            if len(pending[shard]) == len(cfg.shard_range(shard)):
-                write_shard(store, shard, sorted(pending.pop(shard), key=lambda r: r.index))
-            bar.update(len(records))
+        if opts.scheduler is not None:
+            generate_on_cluster(cfg, opts.out, todo, opts.scheduler, bar.update)
+        else:
+            _generate_here(cfg, store, todo, opts.workers, bar.update)
     committed = sum(len(m["episodes"]) for m in committed_shards(store).values())
     return GenSummary(opts.out, total, committed, cfg.n, disk_bytes(opts.out),
                       time.perf_counter() - start)

@@ -52,6 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--renderer", choices=("auto", "tiny", "egl"), default="auto",
                    help="pybullet renderer: tiny (CPU), egl (OpenGL), auto (egl with a GPU)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="make the shards on this Dask scheduler's workers (e.g. "
+                        "tcp://10.0.0.1:8786); they must reach --out at the same path")
     p.add_argument("--dry-run", action="store_true",
                    help="check the arguments and print the dataset config as JSON; generate "
                         "nothing")
@@ -67,7 +70,8 @@ def config_from_args(args: argparse.Namespace) -> tuple[GenConfig, RunOptions]:
                     renderer=resolve_renderer(args.renderer))
     out = args.out or Path("datasets") / f"{cfg.task}-{cfg.setting}-{cfg.split}"
     return cfg, RunOptions(out=out, workers=args.workers, resume=args.resume,
-                           overwrite=args.overwrite, progress=not args.no_progress)
+                           overwrite=args.overwrite, progress=not args.no_progress,
+                           scheduler=args.scheduler)
 
 
 def summary_line(s: GenSummary) -> str:
@@ -81,8 +85,9 @@ def summary_line(s: GenSummary) -> str:
 def _handle(args: argparse.Namespace) -> int:
     cfg, opts = config_from_args(args)
     if args.dry_run:
-        print(f"{opts.out}: {cfg.n} episodes in {cfg.n_shards} shards, {opts.workers} "
-              f"workers\n{to_json(cfg)}")
+        where = (f"on the Dask scheduler {opts.scheduler}" if opts.scheduler
+                 else f"with {opts.workers} workers")
+        print(f"{opts.out}: {cfg.n} episodes in {cfg.n_shards} shards {where}\n{to_json(cfg)}")
         return 0
     try:
         summary = generate(cfg, opts)
