@@ -41,6 +41,7 @@ from p2p_bench.transporter_run import train_transporter
 from p2p_data.cli.common import run
 from p2p_data.errors import UserError
 from p2p_models.affordance_training import AffordanceTrainConfig
+from p2p_models.data_parallel import process_group
 from p2p_models.gt_state import GTStateTrainConfig
 from p2p_models.shell_data import ShellDataConfig
 from p2p_models.shell_net import ShellTrainConfig
@@ -306,7 +307,10 @@ def _train(args: argparse.Namespace) -> None:
                          episodes=args.episodes, seed=args.seed, optim=optim,
                          online_episodes=args.online, online_setting=args.setting,
                          epsilon=args.epsilon, updates_per_episode=args.updates)
-    m = train_pick2place(cfg, args.out, progress=not args.no_progress)
+    with process_group() as world:
+        m = train_pick2place(cfg, args.out, progress=not args.no_progress)
+    if not world.is_main:
+        return
     loss = ("no offline steps" if m["first_loss"] is None
             else f"loss {m['first_loss']:.3f} -> {m['final_loss']:.3f}")
     online = m["online"]
@@ -314,7 +318,8 @@ def _train(args: argparse.Namespace) -> None:
              if online else "")
     print(f"{m['samples']} labelled maps from {m['episodes']} stored episodes "
           f"({m['failed_demos']} failed demos, {m['unlabelled']} without a label); {loss}"
-          f"{extra}; {m['seconds']:.0f} s; checkpoint {args.out}")
+          f"{extra}; {m['seconds']:.0f} s on {m['processes']} process(es); checkpoint "
+          f"{args.out}")
 
 
 def _run(args: argparse.Namespace) -> None:

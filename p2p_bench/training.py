@@ -48,6 +48,7 @@ from p2p_models.affordance_training import (
 )
 from p2p_models.candidates import CandidateConfig, Candidates, make_candidates
 from p2p_models.checkpoints import DatasetIdentity, save_affordance
+from p2p_models.data_parallel import current_world
 from p2p_models.labels import attempt_label, demo_labels
 
 ONLINE_OFFSET = 1_000_000
@@ -180,8 +181,15 @@ def _online(model: AffordanceModel, buffer: list[MapSample], cfg: TrainRunConfig
 
 
 def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> dict[str, Any]:
-    """Train (module docstring), write the checkpoint to ``out``; the metrics."""
+    """Train (module docstring), write the checkpoint to ``out``; the metrics. Under
+    torchrun the optimiser steps are shared among the processes and rank 0 writes the
+    checkpoint (:mod:`p2p_models.data_parallel`)."""
     start = time.perf_counter()
+    world = current_world()
+    if world.size > 1 and cfg.online_episodes:
+        raise UserError("online trial and error runs in one process; drop --online or run "
+                        "without torchrun")
+    progress = progress and world.is_main
     stores = [open_store(Path(p), mode="r") for p in cfg.data]
     buffer: list[MapSample] = []
     counts = {"episodes": 0, "failed_demos": 0, "unlabelled": 0}
@@ -213,6 +221,9 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
                "final_loss": float(np.mean(losses[-50:])) if losses else None,
                "online": online, "seconds": time.perf_counter() - start}
     n_demos = counts["episodes"] if cfg.data else 0
+    metrics["processes"] = world.size
+    if not world.is_main:
+        return metrics
     save_affordance(out, model, {"train": cfg.seed},
                     [DatasetIdentity(str(st.path), st.attrs["config_sha256"],
                                      len(first_episodes(st, cfg.episodes))) for st in stores],

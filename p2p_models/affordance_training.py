@@ -41,6 +41,7 @@ from p2p_data.config import require
 from p2p_models.affordance import AffordanceModel, pixel_loss
 from p2p_models.candidates import Candidates
 from p2p_models.conversion import tsdf_rotation
+from p2p_models.data_parallel import batch_loss, current_world, mean_over_ranks
 from p2p_models.labels import PlaceLabel, orientation_error
 from p2p_models.tsdf import rotate_tsdf
 
@@ -193,19 +194,24 @@ def train_affordance(model: AffordanceModel, buffer: Sequence[MapSample],
                      cfg: AffordanceTrainConfig, rng: np.random.Generator,
                      on_step: Callable[[int, float], None] | None = None) -> list[float]:
     """``cfg.steps`` Adam steps on batches drawn uniformly from ``buffer``; the mean loss of
-    each step (``on_step(step, loss)`` after each)."""
+    each step (``on_step(step, loss)`` after each). Under torchrun the batch is shared out
+    among the processes (:mod:`p2p_models.data_parallel`)."""
     require(len(buffer) > 0, "no training samples: the data gave no labelled placement")
+    world = current_world()
+    require(cfg.batch % world.size == 0, f"batch {cfg.batch} must be a multiple of the "
+            f"{world.size} training processes")
+    step_loss = batch_loss(model, sample_loss, world)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     model.train()
     losses = []
     for step in range(cfg.steps):
         idx = rng.integers(0, len(buffer), cfg.batch)
-        loss = torch.stack([sample_loss(model, _augmented(buffer[int(i)], cfg, rng))
-                            for i in idx]).mean()
+        batch = [_augmented(buffer[int(i)], cfg, rng) for i in idx]  # every rank alike
+        loss = step_loss(world.share(batch))
         opt.zero_grad()
         loss.backward()
         opt.step()
-        losses.append(loss.item())
+        losses.append(mean_over_ranks(loss.item(), world))
         if on_step is not None:
             on_step(step, losses[-1])
     model.eval()
