@@ -221,7 +221,7 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     tr.add_argument("--method", choices=TRAIN_METHODS, default="pick2place")
     tr.add_argument("--task", choices=("block-insertion", "shelf"), default=d.task)
-    tr.add_argument("--data", type=Path, nargs="*", default=[], metavar="STORE",
+    tr.add_argument("--data", nargs="*", default=[], metavar="STORE",
                     help="episode stores made by p2p-gen")
     tr.add_argument("--episodes", type=int, default=d.episodes,
                     help="first N committed episodes per store (the number of demos); -1 all")

@@ -67,7 +67,7 @@ def train_gt_state(data: list[str], episodes: int, seed: int, steps: int, out: P
     cfg = model_cfg or GTStateConfig()
     xs, ys, idents, n_eps = [], [], [], 0
     for path in data:
-        store = open_store(Path(path), mode="r")
+        store = open_store(path, mode="r")
         x, y, n = collect_pairs(store, first_episodes(store, episodes), cfg, progress)
         xs.append(x)
         ys.append(y)

@@ -190,7 +190,7 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
         raise UserError("online trial and error runs in one process; drop --online or run "
                         "without torchrun")
     progress = progress and world.is_main
-    stores = [open_store(Path(p), mode="r") for p in cfg.data]
+    stores = [open_store(p, mode="r") for p in cfg.data]
     buffer: list[MapSample] = []
     counts = {"episodes": 0, "failed_demos": 0, "unlabelled": 0}
     for store in stores:

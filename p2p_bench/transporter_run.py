@@ -64,7 +64,7 @@ def train_transporter(data: list[str], task: str, episodes: int, seed: int,
     hm = HeightmapConfig.for_task(task)
     samples, idents, n_eps = [], [], 0
     for path in data:
-        store = open_store(Path(path), mode="r")
+        store = open_store(path, mode="r")
         if store.attrs["task"] != task:
             raise UserError(f"{path} holds {store.attrs['task']} episodes, not {task}")
         ids = first_episodes(store, episodes)

@@ -5,7 +5,8 @@ One Dask task per uncommitted shard: the worker makes the shard's episodes
 (:func:`p2p_data.store.write_shard`), so each shard has exactly one writer and no episode
 data passes through the client. The client (the ``p2p-gen`` process) creates or resumes the
 store and holds its writer lock (:mod:`p2p_data.locks`) for the whole run; the workers write
-without it. Every worker must reach the store at the same path (a shared filesystem).
+without it. Every worker must reach the store at the same path: a shared filesystem, or an
+object store URL (:mod:`p2p_data.location`).
 Episode i is a pure function of the config and i, so the store is byte-identical to a
 local run's.
 
@@ -20,6 +21,7 @@ from pathlib import Path
 
 from p2p_data.errors import UserError
 from p2p_data.gen_config import GenConfig
+from p2p_data.location import is_url
 
 CONNECT_TIMEOUT_S = 20
 
@@ -30,7 +32,7 @@ def make_and_write_shard(cfg: GenConfig, store_path: str, shard: int) -> int:
     from p2p_data.store import open_store, write_shard
 
     records = make_unit(cfg, list(cfg.shard_range(shard)))
-    write_shard(open_store(Path(store_path)), shard, records)
+    write_shard(open_store(store_path), shard, records)
     return len(records)
 
 
@@ -47,13 +49,13 @@ def _client(scheduler: str):  # -> distributed.Client
                         f"(dask scheduler) or check the address") from None
 
 
-def generate_on_cluster(cfg: GenConfig, store_path: Path, shards: list[int], scheduler: str,
+def generate_on_cluster(cfg: GenConfig, store_path: Path | str, shards: list[int], scheduler: str,
                         done: Callable[[int], None]) -> None:
     """Make and commit ``shards`` of the store at ``store_path`` on the cluster at
     ``scheduler``; ``done(n)`` after each shard's ``n`` episodes are committed."""
     from distributed import as_completed
 
-    path = str(Path(store_path).absolute())
+    path = str(store_path) if is_url(store_path) else str(Path(store_path).absolute())
     with _client(scheduler) as client:
         futures = [client.submit(make_and_write_shard, cfg, path, k, pure=False,
                                  key=f"p2p-shard-{cfg.task}-{k}-{id(cfg)}") for k in shards]

@@ -3,19 +3,21 @@
 One JSON file per shard, ``<store>/commits/shard-<k>.json``, written by the shard's only writer
 after every array of the shard: its episodes' indices, seeds, per-array CRC-32 checksums of
 the stored bytes, and metadata (body names, task state, attempt outcomes). The marker carries
-its own CRC-32, so a marker torn by a crash reads as absent, and it is written to a temporary
-name and renamed, so readers never see half of one. Readers trust only valid markers.
+its own CRC-32, so a marker torn by a crash reads as absent, and it is written atomically
+(:meth:`p2p_data.location.Location.write_atomic`), so readers never see half of one.
+Readers trust only valid markers.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import zlib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from p2p_data.location import Location
 
 COMMITS = "commits"
 
@@ -43,27 +45,27 @@ def _body_crc(body: dict[str, Any]) -> int:
 
 
 def marker_path(store: Path, shard: int) -> Path:
+    """A local store's marker file for ``shard``."""
     return Path(store) / COMMITS / f"shard-{shard:06d}.json"
 
 
-def write_marker(store: Path, shard: int, body: dict[str, Any]) -> None:
-    """Commit ``shard``: write its marker atomically (temporary file, fsync, rename)."""
-    path = marker_path(store, shard)
-    path.parent.mkdir(parents=True, exist_ok=True)
+def marker_location(store: str | Path | Location, shard: int) -> Location:
+    """The marker of ``shard`` in a local or remote store (:mod:`p2p_data.location`)."""
+    return Location.of(store).child(COMMITS, f"shard-{shard:06d}.json")
+
+
+def write_marker(store: str | Path | Location, shard: int, body: dict[str, Any]) -> None:
+    """Commit ``shard``: write its marker atomically (locally a temporary file, fsync and
+    rename; on an object store one PUT)."""
     body = jsonable({**body, "shard": shard})
     text = json.dumps({**body, "crc32": _body_crc(body)}, sort_keys=True, indent=1)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    marker_location(store, shard).write_atomic(text.encode())
 
 
-def read_marker(store: Path, shard: int) -> dict[str, Any] | None:
+def read_marker(store: str | Path | Location, shard: int) -> dict[str, Any] | None:
     """The shard's marker, or None if it is missing, torn or fails its checksum."""
     try:
-        data = json.loads(marker_path(store, shard).read_text())
+        data = json.loads(marker_location(store, shard).read_text())
     except (OSError, ValueError):
         return None
     if not isinstance(data, dict) or "crc32" not in data:
@@ -72,17 +74,20 @@ def read_marker(store: Path, shard: int) -> dict[str, Any] | None:
     return data if crc == _body_crc(data) and data.get("shard") == shard else None
 
 
-def remove_temporaries(store: Path) -> None:
-    """Delete marker temporaries left by a writer that died between writing and renaming."""
-    for tmp in (Path(store) / COMMITS).glob(".shard-*.tmp"):
-        tmp.unlink(missing_ok=True)
+def remove_temporaries(store: str | Path | Location) -> None:
+    """Delete marker temporaries left by a writer that died between writing and renaming
+    (local stores only: an object store writes markers in one PUT)."""
+    local = Location.of(store).local
+    if local is not None:
+        for tmp in (local / COMMITS).glob(".shard-*.tmp"):
+            tmp.unlink(missing_ok=True)
 
 
-def remove_marker(store: Path, shard: int) -> None:
-    marker_path(store, shard).unlink(missing_ok=True)
+def remove_marker(store: str | Path | Location, shard: int) -> None:
+    marker_location(store, shard).delete()
 
 
-def damaged_markers(store: Path, n_shards: int) -> list[Path]:
+def damaged_markers(store: str | Path | Location, n_shards: int) -> list[str]:
     """Marker files that exist but do not read as valid (shards to regenerate)."""
-    return [marker_path(store, k) for k in range(n_shards)
-            if marker_path(store, k).exists() and read_marker(store, k) is None]
+    return [str(marker_location(store, k)) for k in range(n_shards)
+            if marker_location(store, k).exists() and read_marker(store, k) is None]

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -40,24 +39,26 @@ from zarr.storage import MemoryStore
 
 from p2p_data.commits import array_crc
 from p2p_data.errors import UserError
+from p2p_data.location import Location
 from p2p_data.schema import decode_depth
 from p2p_data.store import ZARR_DIR, committed_episodes, open_store
 
 
-def _memory_copy(zarr_dir: Path) -> MemoryStore:
-    """Every file of a zarr folder, compressed as stored, in a MemoryStore."""
+def _memory_copy(zarr_dir: Location) -> MemoryStore:
+    """Every file of a zarr folder (or prefix), compressed as stored, in a MemoryStore."""
     proto = default_buffer_prototype()
-    files = {p.relative_to(zarr_dir).as_posix(): proto.buffer.from_bytes(p.read_bytes())
-             for p in zarr_dir.rglob("*") if p.is_file()}
+    files = {rel: proto.buffer.from_bytes(zarr_dir.child(rel).read_bytes())
+             for rel in zarr_dir.files()}
     return MemoryStore(files)
 
 
 class EpisodeDataset(Dataset):
-    """Committed episodes of the store at ``path`` (module docstring for the item layout)."""
+    """Committed episodes of the store at ``path``, a folder or an fsspec URL (module
+    docstring for the item layout)."""
 
-    def __init__(self, path: str | os.PathLike, keys: Sequence[str] | None = None,
+    def __init__(self, path: str | os.PathLike | Location, keys: Sequence[str] | None = None,
                  cache: bool = False, verify: bool = True) -> None:
-        store = open_store(Path(path), mode="r")
+        store = open_store(path, mode="r")
         names = [s.name for s in store.specs]
         self.keys = list(keys) if keys is not None else names
         unknown = sorted(set(self.keys) - set(names))
@@ -86,8 +87,9 @@ class EpisodeDataset(Dataset):
 
     def _open(self) -> dict[str, zarr.Array]:
         if self._arrays is None or self._pid != os.getpid():
-            source = self.path / ZARR_DIR
-            root = zarr.open_group(_memory_copy(source) if self.cache else source, mode="r")
+            source = self.path.child(ZARR_DIR)
+            root = zarr.open_group(_memory_copy(source) if self.cache
+                                   else source.zarr_store(read_only=True), mode="r")
             self._arrays = {k: root[k] for k in self.keys}  # type: ignore[misc]
             self._pid = os.getpid()
         return self._arrays

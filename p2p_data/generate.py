@@ -8,7 +8,9 @@ i (:mod:`p2p_data.recording`), so the worker count, the order in which units fin
 interruptions never change the arrays. ``resume`` regenerates every shard without a valid
 commit marker and keeps the rest. With ``scheduler``, the shards are made and written on a
 Dask cluster instead (:mod:`p2p_data.cluster`). A run holds the store's writer lock
-(:mod:`p2p_data.locks`), so a second local run on the same store is refused at once.
+(:mod:`p2p_data.locks`), so a second local run on the same store is refused at once. ``out``
+may be an fsspec URL (an object store): there the store is created in place and no lock is
+taken (one writer is then the user's to ensure).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Iterator
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +34,7 @@ from p2p_data.commits import remove_temporaries
 from p2p_data.config import require, to_dict
 from p2p_data.errors import UserError
 from p2p_data.gen_config import GenConfig
+from p2p_data.location import Location, is_url
 from p2p_data.locks import writer_lock
 from p2p_data.object_library import ObjectLibrary
 from p2p_data.recording import EpisodeRecord, record_episode
@@ -65,7 +69,8 @@ def default_workers() -> int:
 class RunOptions:
     """How a run is carried out; none of it changes the data."""
 
-    out: Path
+    out: Path | str
+    """A folder, or an fsspec URL (``s3://bucket/prefix``; :mod:`p2p_data.location`)."""
     workers: int = 1
     resume: bool = False
     """Keep committed shards of an existing store made with the same config; make the rest."""
@@ -80,7 +85,8 @@ class RunOptions:
         require(self.workers >= 1, f"workers must be >= 1, got {self.workers}")
         require(not (self.resume and self.overwrite), "--resume and --overwrite exclude each "
                 "other: resume keeps the existing episodes, overwrite deletes them")
-        object.__setattr__(self, "out", Path(self.out))
+        if not is_url(self.out):  # a URL stays text: Path would fold its "//"
+            object.__setattr__(self, "out", Path(self.out))
 
 
 @dataclass(frozen=True)
@@ -106,7 +112,7 @@ def _config_differences(old: dict, new: dict, prefix: str = "") -> list[str]:
     return diffs
 
 
-def _resume(cfg: GenConfig, out: Path) -> Store:
+def _resume(cfg: GenConfig, out: Path | str) -> Store:
     store = open_store(out)
     if store.attrs["config_sha256"] != config_hash(cfg):
         diffs = _config_differences(store.attrs["config"], to_dict(cfg))
@@ -133,10 +139,12 @@ def prepare_store(cfg: GenConfig, opts: RunOptions) -> Store:
                             f"committed); pass --resume to finish it, --overwrite to replace "
                             f"it, or choose another --out")
         remove_store(out)
-    elif out.exists() and (not out.is_dir() or any(out.iterdir())):
+    elif not Location.of(out).is_empty_or_missing():
         raise UserError(f"{out} exists and is not a pick2place store; refusing to write into "
                         f"or delete it (choose another --out)")
-    return _create_atomically(out, cfg)
+    if is_url(out):
+        return create_store(out, cfg)  # an object store has no rename: made in place
+    return _create_atomically(Path(out), cfg)
 
 
 def _create_atomically(out: Path, cfg: GenConfig) -> Store:
@@ -230,7 +238,8 @@ def generate(cfg: GenConfig, opts: RunOptions) -> GenSummary:
     """Generate (or finish) the dataset ``cfg`` at ``opts.out``, holding its writer lock
     (:mod:`p2p_data.locks`: a second generator on the same store is refused); returns what
     was done."""
-    with writer_lock(opts.out):
+    lock = nullcontext() if is_url(opts.out) else writer_lock(Path(opts.out))
+    with lock:
         return _generate(cfg, opts)
 
 

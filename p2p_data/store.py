@@ -1,6 +1,6 @@
 """The episode store: one zarr v3 group of arrays with a leading episode axis, plus commits.
 
-Layout of a store folder::
+Layout of a store folder (or object prefix: any fsspec URL, :mod:`p2p_data.location`)::
 
     DIR/episodes.zarr/   zarr v3 group; its attributes hold the format, schema version,
                          generation config, task config, package version and renderer
@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,6 +33,7 @@ from p2p_data.commits import array_crc, read_marker, remove_marker, write_marker
 from p2p_data.config import from_dict, to_dict
 from p2p_data.errors import UserError
 from p2p_data.gen_config import GenConfig
+from p2p_data.location import Location
 from p2p_data.recording import EpisodeRecord
 from p2p_data.schema import (
     BODY_KINDS,
@@ -57,9 +57,10 @@ def config_hash(cfg: GenConfig) -> str:
 
 @dataclass(frozen=True, eq=False)
 class Store:
-    """An open store: its folder, zarr group, generation config and array specs."""
+    """An open store: its location (a folder or URL), zarr group, generation config and
+    array specs."""
 
-    path: Path
+    path: Location
     root: zarr.Group
     config: GenConfig
     attrs: dict[str, Any]
@@ -106,37 +107,43 @@ def _create_array(root: zarr.Group, spec: ArraySpec, cfg: GenConfig) -> None:
                       attributes={"unit": spec.unit, "description": spec.description})
 
 
-def create_store(path: Path, cfg: GenConfig) -> Store:
+def create_store(path: str | Path | Location, cfg: GenConfig) -> Store:
     """Make an empty store for ``cfg`` at ``path`` (which must not hold one)."""
-    path = Path(path)
-    path.mkdir(parents=True, exist_ok=True)
-    root = zarr.open_group(path / ZARR_DIR, mode="w-", attributes=_attributes(cfg))
+    loc = Location.of(path)
+    loc.mkdirs()
+    zstore = loc.child(ZARR_DIR).zarr_store(read_only=False)
+    root = zarr.open_group(zstore, mode="w-", attributes=_attributes(cfg))
     for spec in schema(cfg):
         _create_array(root, spec, cfg)
-    return open_store(path)
+    return open_store(loc)
 
 
-def is_store(path: Path) -> bool:
-    return (Path(path) / ZARR_DIR / "zarr.json").is_file()
+def is_store(path: str | Path | Location) -> bool:
+    try:
+        return Location.of(path).child(ZARR_DIR, "zarr.json").is_file()
+    except OSError:  # an unreachable object store
+        return False
 
 
-def open_store(path: Path, mode: str = "r+") -> Store:
-    """Open the store at ``path``; a clear error if it is not one this version reads."""
-    path = Path(path)
-    if not is_store(path):
-        what = "does not exist" if not path.exists() else f"has no {ZARR_DIR}/zarr.json"
-        raise UserError(f"{path} is not a pick2place episode store ({what}); make one with "
+def open_store(path: str | Path | Location, mode: str = "r+") -> Store:
+    """Open the store at ``path`` (a folder or URL); a clear error if it is not one this
+    version reads."""
+    loc = Location.of(path)
+    if not is_store(loc):
+        what = "does not exist" if not loc.exists() else f"has no {ZARR_DIR}/zarr.json"
+        raise UserError(f"{loc} is not a pick2place episode store ({what}); make one with "
                         f"p2p-gen")
     try:
-        root = zarr.open_group(path / ZARR_DIR, mode=mode)
+        root = zarr.open_group(loc.child(ZARR_DIR).zarr_store(read_only=mode == "r"),
+                               mode=mode)
         attrs = dict(root.attrs)
     except Exception as exc:  # zarr raises many kinds on damaged metadata
-        raise UserError(f"{path / ZARR_DIR}: cannot open ({type(exc).__name__}: {exc}); the "
+        raise UserError(f"{loc.child(ZARR_DIR)}: cannot open ({type(exc).__name__}: {exc}); the "
                         f"store's metadata is damaged, regenerate it") from exc
     if attrs.get("format") != FORMAT:
-        raise UserError(f"{path}: not a {FORMAT} store (format {attrs.get('format')!r})")
+        raise UserError(f"{loc}: not a {FORMAT} store (format {attrs.get('format')!r})")
     if attrs.get("schema_version") != SCHEMA_VERSION:
-        raise UserError(f"{path}: schema version {attrs.get('schema_version')}, this package "
+        raise UserError(f"{loc}: schema version {attrs.get('schema_version')}, this package "
                         f"reads version {SCHEMA_VERSION}; regenerate it with this version")
     cfg = from_dict(GenConfig, attrs["config"])
     arrays = {}
@@ -144,9 +151,9 @@ def open_store(path: Path, mode: str = "r+") -> Store:
         try:
             arrays[spec.name] = root[spec.name]
         except Exception as exc:
-            raise UserError(f"{path / ZARR_DIR}: array {spec.name} is missing or damaged "
+            raise UserError(f"{loc.child(ZARR_DIR)}: array {spec.name} is missing or damaged "
                             f"({type(exc).__name__}); regenerate the store") from exc
-    return Store(path, root, cfg, attrs, arrays)
+    return Store(loc, root, cfg, attrs, arrays)
 
 
 def _delete_shard_data(store: Store, shard: int) -> None:
@@ -196,15 +203,15 @@ def read_arrays(store: Store, index: int, names: list[str] | None = None
     return {name: store.array(name)[index] for name in names}
 
 
-def disk_bytes(path: Path) -> int:
+def disk_bytes(path: str | Path | Location) -> int:
     """Bytes of every file under ``path``."""
-    return sum(p.stat().st_size for p in Path(path).rglob("*") if p.is_file())
+    return Location.of(path).tree_bytes()
 
 
-def remove_store(path: Path) -> None:
+def remove_store(path: str | Path | Location) -> None:
     """Delete a store folder; refuses anything that is not a store."""
-    path = Path(path)
-    if not is_store(path):
-        raise UserError(f"{path} is not a pick2place episode store; refusing to delete it "
+    loc = Location.of(path)
+    if not is_store(loc):
+        raise UserError(f"{loc} is not a pick2place episode store; refusing to delete it "
                         f"(choose another --out)")
-    shutil.rmtree(path)
+    loc.remove_tree()

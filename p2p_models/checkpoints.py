@@ -40,7 +40,7 @@ class DatasetIdentity:
 
     @classmethod
     def of(cls, path: Path) -> DatasetIdentity:
-        store = open_store(Path(path), mode="r")
+        store = open_store(path, mode="r")
         return cls(str(store.path), store.attrs["config_sha256"],
                    len(committed_episodes(store)))
 

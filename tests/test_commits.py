@@ -32,7 +32,7 @@ def test_torn_or_edited_markers_are_absent(tmp_path):
     data["episodes"][0]["index"] = 5  # content changed, checksum not
     path.write_text(json.dumps(data))
     assert read_marker(tmp_path, 0) is None
-    assert damaged_markers(tmp_path, 1) == [path]
+    assert damaged_markers(tmp_path, 1) == [str(path)]
 
 
 def test_jsonable_converts_numpy():

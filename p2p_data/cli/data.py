@@ -25,18 +25,21 @@ def build_parser() -> argparse.ArgumentParser:
                           description="Print what a store holds: task, split, schema version, "
                                       "committed episodes, size on disk, and per array its "
                                       "shape, dtype and stored bytes.")
-    info.add_argument("path", type=Path, help="store folder written by p2p-gen")
+    info.add_argument("path", help="store written by p2p-gen: a folder or an fsspec URL "
+                      "(s3://bucket/prefix)")
     info.add_argument("--json", action="store_true", help="one JSON object instead of text")
     verify = sub.add_parser("verify", help="decode every committed episode, check checksums",
                             description="Decode every committed episode and compare each "
                                         "array's CRC-32 with its commit marker. Exit 0 when "
                                         "sound, 1 naming each bad episode otherwise.")
-    verify.add_argument("path", type=Path, help="store folder written by p2p-gen")
+    verify.add_argument("path", help="store written by p2p-gen: a folder or an fsspec URL "
+                      "(s3://bucket/prefix)")
     export = sub.add_parser("export", help="write an episode's captures as transforms.json",
                             description="Write one episode's captures as a nerfstudio / "
                                         "instant-ngp transforms.json folder (RGB PNGs, depth "
                                         "PNGs in mm, OpenGL camera-to-world poses).")
-    export.add_argument("path", type=Path, help="store folder written by p2p-gen")
+    export.add_argument("path", help="store written by p2p-gen: a folder or an fsspec URL "
+                      "(s3://bucket/prefix)")
     export.add_argument("--episode", type=int, default=0, help="committed episode number")
     export.add_argument("--out", type=Path, required=True, help="output folder")
     return p

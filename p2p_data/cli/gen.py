@@ -34,8 +34,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"task setting, the first listed by default ({settings})")
     p.add_argument("--seed", type=int, default=d.seed,
                    help="base seed from which every episode's seed derives")
-    p.add_argument("--out", type=Path, default=None,
-                   help="store folder (default: datasets/TASK-SETTING-SPLIT)")
+    p.add_argument("--out", default=None,
+                   help="store: a folder (default: datasets/TASK-SETTING-SPLIT) or an fsspec "
+                        "URL such as s3://bucket/prefix")
     p.add_argument("--workers", type=int, default=default_workers(),
                    help="worker processes (default: the cores available)")
     p.add_argument("--resume", action="store_true",
