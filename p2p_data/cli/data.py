@@ -1,4 +1,4 @@
-"""``p2p-data``: inspect and verify episode stores."""
+"""``p2p-data``: inspect, verify, export and show episode stores."""
 
 from __future__ import annotations
 
@@ -12,8 +12,10 @@ import numpy as np
 
 from p2p_data.captures import CaptureSet
 from p2p_data.cli.common import run
+from p2p_data.episode_sheet import episode_sheet, grid_sheet
 from p2p_data.errors import UserError
 from p2p_data.inspection import format_info, store_info, verify_store
+from p2p_data.store import committed_episodes, open_store
 
 PROG = "p2p-data"
 
@@ -42,6 +44,17 @@ def build_parser() -> argparse.ArgumentParser:
                       "(s3://bucket/prefix)")
     export.add_argument("--episode", type=int, default=0, help="committed episode number")
     export.add_argument("--out", type=Path, required=True, help="output folder")
+    show = sub.add_parser("show", help="an episode as one picture (PNG), or a grid of episodes",
+                          description="Draw one episode's captures (RGB and depth), its "
+                                      "object view, and one capture with the target box and "
+                                      "the stored placements projected into it; or, with "
+                                      "--grid N, the first capture of N episodes. Headless.")
+    show.add_argument("path", help="store written by p2p-gen: a folder or an fsspec URL")
+    show.add_argument("--episode", type=int, default=0, help="committed episode index")
+    show.add_argument("--grid", type=int, metavar="N",
+                      help="instead: the first capture of the first N committed episodes")
+    show.add_argument("--out", type=Path, help="PNG to write (default: <store>-episode-I.png "
+                      "or <store>-grid-N.png in the current folder)")
     return p
 
 
@@ -87,7 +100,29 @@ def _export(path: Path, episode: int, out: Path) -> int:
     return 0
 
 
+def _show(args: argparse.Namespace) -> int:
+    store = open_store(args.path, mode="r")
+    episodes = committed_episodes(store)
+    if not episodes:
+        raise UserError(f"{store.path} has no committed episode to show")
+    if args.grid is not None:
+        if args.grid < 1:
+            raise UserError(f"--grid must be >= 1, got {args.grid}")
+        out = args.out or Path(f"{store.path.name}-grid-{args.grid}.png")
+        path = grid_sheet(store, sorted(episodes)[:args.grid], out)
+    else:
+        if args.episode not in episodes:
+            raise UserError(f"episode {args.episode} is not committed in {store.path} "
+                            f"(committed: {index_ranges(list(episodes))})")
+        out = args.out or Path(f"{store.path.name}-episode-{args.episode}.png")
+        path = episode_sheet(store, args.episode, episodes[args.episode], out)
+    print(f"wrote {path}")
+    return 0
+
+
 def _handle(args: argparse.Namespace) -> int:
+    if args.command == "show":
+        return _show(args)
     if args.command == "export":
         return _export(args.path, args.episode, args.out)
     if args.command == "info":
