@@ -110,9 +110,14 @@ def _demo_samples(c: Candidates, a: dict[str, np.ndarray], T0: np.ndarray,
 
 
 def _attempt_samples(c: Candidates, a: dict[str, np.ndarray]) -> list[MapSample]:
+    """One sample per stored attempt; empty slots (reason -1: the explorer found fewer
+    attempts than the store has room for) are skipped."""
     out = []
-    for T_pick, d, T_place, r in zip(a["attempts/T_pick"], a["attempts/a_insert"],
-                                     a["attempts/T_place"], a["attempts/reward"], strict=True):
+    for T_pick, d, T_place, r, why in zip(a["attempts/T_pick"], a["attempts/a_insert"],
+                                          a["attempts/T_place"], a["attempts/reward"],
+                                          a["attempts/reason"], strict=True):
+        if int(why) < 0:
+            continue
         lab = attempt_label(c, T_pick, d, T_place, float(r))
         if lab is not None:
             out.append(attempt_sample(lab))

@@ -3,6 +3,7 @@
 import csv
 import json
 
+import numpy as np
 import pytest
 
 from p2p_bench.cli import main as bench_main
@@ -127,3 +128,14 @@ def test_block_insertion_ten_demos_reaches_its_stated_rate(tmp_path):
                        "--no-progress"]) == 0
     rows = list(csv.DictReader(rows_csv.open()))
     assert sum(int(r["success"]) for r in rows) >= 2
+
+
+def test_empty_attempt_slots_are_not_labels():
+    """A shelf episode whose explorer found no attempt stores empty slots (reason -1, zero
+    poses and direction); they used to reach the labeller and fail on a nan direction."""
+    from p2p_bench.training import _attempt_samples
+
+    empty = {"attempts/T_pick": np.zeros((3, 4, 4)), "attempts/a_insert": np.zeros((3, 3)),
+             "attempts/T_place": np.zeros((3, 4, 4)), "attempts/reward": np.zeros(3),
+             "attempts/reason": np.full(3, -1, np.int8)}
+    assert _attempt_samples(None, empty) == []  # the candidates are never touched
