@@ -40,11 +40,15 @@ from p2p_models.conversion import object_rotation, place_from_pixel
 from p2p_models.labels import CLEARANCE, demo_labels
 from p2p_models.policy import Placement, best_feasible, rank_placements
 from p2p_models.shell import ShellPredictor
+from p2p_models.tsdf import ObjectTooLarge
 
 POLICY_STREAM = 0x706F6C31
 """Second word of the policy's Generator seed (grasp sampling, exploration)."""
 NO_PLACEMENT = "no_feasible_placement"
 """The reason recorded when no ranked placement is admissible (or no grasp was found)."""
+OBJECT_TOO_LARGE = "object_exceeds_volume"
+"""The reason recorded when the object does not fit Pick2Place's TSDF volume
+(:class:`p2p_models.tsdf.ObjectTooLarge`): the policy cannot act on it, a failure."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,6 +60,8 @@ class Choice:
     explored: bool = False
     placement: Placement | None = None
     candidates: Candidates | None = None
+    reason: str = NO_PLACEMENT
+    """Why there is no attempt, when there is none."""
 
 
 Decider = Callable[[AgentInput, Workspace, np.random.Generator], Choice]
@@ -126,7 +132,10 @@ def model_decider(model: AffordanceModel, cand_cfg: CandidateConfig, epsilon: fl
                   shell_predictor: ShellPredictor | None = None) -> Decider:
     """The Pick2Place policy: the episode's candidates, then :func:`decide`."""
     def choose(inp: AgentInput, ws: Workspace, rng: np.random.Generator) -> Choice:
-        c = make_candidates(inp, cand_cfg, rng, shell_predictor)
+        try:
+            c = make_candidates(inp, cand_cfg, rng, shell_predictor)
+        except ObjectTooLarge:
+            return Choice(None, reason=OBJECT_TOO_LARGE)
         p, explored = decide(model, c, ws, rng, epsilon)
         return _choice(p, c, explored)
     return choose
@@ -165,6 +174,6 @@ def rollout(decider: Decider, task: str, task_cfg: TaskConfig, seed: int,
         choice = decider(inp, scene.workspace, rng)
         decision = time.perf_counter() - start
         if choice.attempt is None:
-            return Rollout(seed, inp, choice, None, NO_PLACEMENT, decision)
+            return Rollout(seed, inp, choice, None, choice.reason, decision)
         outcome = run_attempt(scene, choice.attempt)
     return Rollout(seed, inp, choice, outcome, outcome.reason, decision)

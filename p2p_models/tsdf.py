@@ -78,8 +78,13 @@ def voxel_centres(cfg: TSDFConfig) -> np.ndarray:
     return np.stack([x, y, z], axis=-1)
 
 
+class ObjectTooLarge(ValueError):
+    """The object does not fit the TSDF volume (the model's fixed object input)."""
+
+
 def shell_tsdf(shell: Shell, cfg: TSDFConfig | None = None) -> ObjectTSDF:
-    """The TSDF of ``shell`` in a volume centred on the shell's bounding box."""
+    """The TSDF of ``shell`` in a volume centred on the shell's bounding box;
+    :class:`ObjectTooLarge` if the object does not fit."""
     cfg = cfg or TSDFConfig()
     front, back = shell.points()
     if len(front) == 0:
@@ -88,7 +93,7 @@ def shell_tsdf(shell: Shell, cfg: TSDFConfig | None = None) -> ObjectTSDF:
     lo, hi = surface.min(axis=0), surface.max(axis=0)
     span = cfg.resolution * cfg.voxel_size - 2 * cfg.truncation
     if (hi - lo).max() > span:
-        raise ValueError(f"object spans {(hi - lo).max():.3f} m, more than the volume holds "
+        raise ObjectTooLarge(f"object spans {(hi - lo).max():.3f} m, more than the volume holds "
                          f"({span:.3f} m); raise TSDFConfig.resolution or voxel_size")
     centre = (lo + hi) / 2
     pts = voxel_centres(cfg).reshape(-1, 3) + centre

@@ -139,3 +139,23 @@ def test_empty_attempt_slots_are_not_labels():
              "attempts/T_place": np.zeros((3, 4, 4)), "attempts/reward": np.zeros(3),
              "attempts/reason": np.full(3, -1, np.int8)}
     assert _attempt_samples(None, empty) == []  # the candidates are never touched
+
+
+def test_an_object_too_large_for_the_volume_is_a_recorded_failure(monkeypatch):
+    """Shelf test scenes hold YCB-like objects up to 0.22 m, more than the TSDF volume;
+    that ended the cpu run with a ValueError, and is now the episode's outcome."""
+    from p2p_bench import rollout as ro
+    from p2p_data.gen_config import GenConfig
+    from p2p_models.affordance import AffordanceModel
+    from p2p_models.candidates import CandidateConfig
+    from p2p_models.tsdf import ObjectTooLarge
+
+    def too_large(*args, **kwargs):
+        raise ObjectTooLarge("object spans 0.217 m, more than the volume holds (0.208 m)")
+
+    monkeypatch.setattr(ro, "make_candidates", too_large)
+    decider = ro.model_decider(AffordanceModel(), CandidateConfig.for_task("block-insertion"))
+    task_cfg = GenConfig(task="block-insertion", n=1, split="test").task_config()
+    r = ro.rollout(decider, "block-insertion", task_cfg, episode_seed(0, "block-insertion",
+                                                                      "test", 0))
+    assert (r.success, r.reason, r.outcome) == (False, ro.OBJECT_TOO_LARGE, None)
