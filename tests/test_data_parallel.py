@@ -47,14 +47,17 @@ def test_two_processes_train_the_same_model_as_one(demos, tmp_path, capsys):
     assert meta2["metrics"]["processes"] == 2
     assert meta2["metrics"]["first_loss"] == pytest.approx(meta1["metrics"]["first_loss"],
                                                            rel=1e-5)
-    # Adam turns float-rounding differences of near-zero gradients into steps of up to lr,
-    # so compare the updates: DDP's must match one process's to 1% (measured: 0.08%), while
-    # another batch (one sample per step) moves the weights elsewhere
+    # Adam turns float-rounding differences of near-zero gradients into steps of up to lr
+    # (the summation order differs between one batch of 2 and two all-reduced batches of 1,
+    # and between CPUs' kernels), so compare the updates against a yardstick: DDP's update must
+    # be far closer to one process's than the update from another batch (one sample per step).
+    # Measured: DDP 0.2% here and 2.0% on the CI machine; the other batch 36%
     half = tmp_path / "half.pt"
     assert bench_main(_train(demos, half, batch=1)) == 0
     u1, u2, uh = (_update(p) for p in (one, two, half))
-    assert (u1 - u2).norm() / u1.norm() < 0.01
-    assert (u1 - uh).norm() / u1.norm() > 0.1
+    ddp, other = ((u1 - u).norm() / u1.norm() for u in (u2, uh))
+    assert ddp < 0.08, f"DDP update differs by {ddp:.1%} from one process's"
+    assert other > 0.2 and ddp < other / 4, (ddp, other)
 
 
 def _update(path):
