@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -80,9 +81,24 @@ def checkpoint_path(runs: Path, cell: TrainCell) -> Path:
     return runs / "checkpoints" / cell.table / f"{cell.name}.pt"
 
 
+def skip_path(runs: Path, table: str, method: str, column: str) -> Path:
+    return runs / "rows" / table / method / f"{column}.skip.json"
+
+
+def columns_with_rows(runs: Path, table: str, method: str) -> set[str]:
+    """The columns of ``table`` for which ``runs`` holds rows of ``method`` (any seed)."""
+    pattern = re.compile(rf"^(\w+)-{re.escape(method)}(?:-n(\d+))?-s\d+\.csv$")
+    out = set()
+    for path in (runs / "rows" / table / method).glob("*.csv"):
+        m = pattern.match(path.name)
+        if m and m.group(1) in SETTINGS[table]:
+            out.add(TrainCell(table, method, int(m.group(2) or 0), 0).column(m.group(1)))
+    return out
+
+
 def write_skip(runs: Path, table: str, method: str, column: str, reason: str) -> None:
     """Record why a cell has no rows (read by :mod:`p2p_bench.report`)."""
-    path = runs / "rows" / table / method / f"{column}.skip.json"
+    path = skip_path(runs, table, method, column)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"table": table, "method": method, "column": column,
                                 "reason": reason}, indent=2) + "\n")
@@ -151,9 +167,14 @@ def evaluate_cell(cell: TrainCell, setting: str, ckpt: Path, profile: Profile, o
 
 
 def skip_unplanned(runs: Path, table: str, profile: Profile, methods: tuple[str, ...]) -> None:
-    """Record a reason for every cell of ``table`` this run does not compute."""
+    """Record a reason for every cell of ``table`` this run does not compute and no earlier
+    run has rows for."""
     for m in METHOD_ORDER:
+        done = columns_with_rows(runs, table, m)
         for col in COLUMNS[table]:
+            if col in done:  # and a reason an earlier run left is stale
+                skip_path(runs, table, m, col).unlink(missing_ok=True)
+                continue
             n = int(col.split("_")[1]) if table == "block-insertion" else 0
             if m not in methods:
                 write_skip(runs, table, m, col, f"not run: --methods left {m} out")
@@ -242,6 +263,8 @@ def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...]
                 bar.stage(f"evaluate {cell.name} on {table} {s}, {profile.test_episodes} "
                           f"episodes")
                 evaluate_cell(cell, s, ckpt, profile, out, progress)
+                # an earlier run's reason for this cell's emptiness no longer holds
+                skip_path(runs, table, cell.method, cell.column(s)).unlink(missing_ok=True)
                 bar.worked += 1
                 counts["run"] += 1
     return counts

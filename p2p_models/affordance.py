@@ -14,7 +14,10 @@ object orientations stays cheap on a CPU:
 * **Cross-correlation**: the scene features correlated with each orientation's M kernels
   (``conv2d``, "same" padding), giving M channels per (view, orientation) pair.
 * **Decoder**: 2 convolutions to one channel, upsampled bilinearly x4 to H x W: the logits
-  of the affordance map, one per pixel.
+  of the affordance map, one per pixel. Its hidden layer has only M channels, so it uses a
+  leaky ReLU (slope ``DECODER_SLOPE``): with a plain ReLU, one large step can turn all M
+  negative everywhere, after which the map is constant and no gradient reaches any layer
+  (seen in a 1-demo run: the map's logits all equal, the loss stuck at its initial value).
 
 ``scores(views, tsdfs)`` returns logits (V, O, H, W) for every pair of V views and O rotated
 TSDFs, encoding each view once and each TSDF once. Training uses binary cross-entropy on the
@@ -29,6 +32,9 @@ import torch
 from torch import nn
 
 from p2p_data.config import require
+
+DECODER_SLOPE = 0.01
+"""Negative slope of the decoder's hidden activation (module docstring)."""
 
 
 @dataclass(frozen=True)
@@ -104,7 +110,8 @@ class AffordanceModel(nn.Module):
         self.view = ViewEncoder(self.cfg)
         self.object = ObjectEncoder(self.cfg)
         m = self.cfg.kernels
-        self.decoder = nn.Sequential(nn.Conv2d(m, m, 3, padding=1), nn.ReLU(),
+        self.decoder = nn.Sequential(nn.Conv2d(m, m, 3, padding=1),
+                                     nn.LeakyReLU(DECODER_SLOPE),
                                      nn.Conv2d(m, 1, 3, padding=1))
 
     def correlate(self, feats: torch.Tensor, kernels: torch.Tensor) -> torch.Tensor:

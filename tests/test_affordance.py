@@ -37,7 +37,7 @@ def overfitted():
     depth[0, 48:72, 68:104] = 0.55  # a raised block on a flat support
     tsdf = torch.ones(1, 32, 32, 32)
     tsdf[0, 12:20, 12:20, 12:20] = -1.0  # a cube
-    _fit(model, depth, tsdf, [(0, (86, 60))], steps=150)
+    _fit(model, depth, tsdf, [(0, (86, 60))], steps=250)
     return model, depth, tsdf
 
 
@@ -100,3 +100,20 @@ def test_scores_pair_every_view_with_every_orientation():
     with torch.no_grad():
         out = model.scores(torch.rand(3, 48, 64) + 0.5, torch.rand(5, 32, 32, 32))
     assert out.shape == (3, 5, 48, 64) and np.isfinite(out.numpy()).all()
+
+
+def test_a_decoder_pushed_all_negative_still_learns():
+    """The collapse seen in a 1-demo run: every hidden decoder channel negative everywhere.
+    With a plain ReLU the map is then constant and no layer gets a gradient; the model must
+    keep a gradient, so that training can walk back out."""
+    with torch.random.fork_rng():
+        torch.manual_seed(0)
+        model = AffordanceModel()
+    with torch.no_grad():
+        model.decoder[0].bias.fill_(-1e3)
+    depth = torch.full((1, H, W), 0.6)
+    depth[0, 48:72, 68:104] = 0.55
+    logits = model.scores(depth, torch.rand(1, 32, 32, 32))
+    pixel_loss(logits, 0, 0, (86, 60)).backward()
+    for name, p in (("view", model.view.net[0][0].weight), ("decoder", model.decoder[0].weight)):
+        assert float(p.grad.abs().max()) > 0, f"no gradient reaches the {name} layer"

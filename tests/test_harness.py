@@ -6,7 +6,16 @@ import json
 import pytest
 
 from p2p_bench.cli import main as bench_main
-from p2p_bench.harness import TrainCell, checkpoint_path, claim_runs, plan, rows_path, run_table
+from p2p_bench.harness import (
+    TrainCell,
+    checkpoint_path,
+    claim_runs,
+    plan,
+    rows_path,
+    run_table,
+    skip_unplanned,
+    write_skip,
+)
 from p2p_bench.paper import METHOD_ORDER
 from p2p_bench.profiles import PROFILES, Profile
 from p2p_data.errors import ConfigError, UserError
@@ -124,3 +133,15 @@ def test_shelf_smoke_run_and_report_fills_table2(tmp_path, capsys):
         assert rows_path(runs, cell, "limited").exists() != skip.exists()
         if skip.exists():
             assert json.loads(skip.read_text())["column"] == "limited_workspace"
+
+
+def test_a_reason_is_kept_only_for_cells_without_rows(tmp_path):
+    rows = tmp_path / "rows" / "block-insertion"
+    write_skip(tmp_path, "block-insertion", "gt-state", "ID_1", "training failed: earlier run")
+    (rows / "gt-state" / "id-gt-state-n1-s0.csv").write_text("method\n")  # a later run's rows
+    skip_unplanned(tmp_path, "block-insertion", PROFILES["smoke"], ("pick2place",))
+    assert sorted(p.stem for p in (rows / "gt-state").glob("*.skip.json")) == \
+        ["ID_10.skip", "ID_100.skip", "OOD_1.skip", "OOD_10.skip", "OOD_100.skip"]
+    assert sorted(p.stem for p in (rows / "pick2place").glob("*.skip.json")) == \
+        ["ID_10.skip", "ID_100.skip", "OOD_10.skip", "OOD_100.skip"]
+    assert "left gt-state out" in (rows / "gt-state" / "OOD_1.skip.json").read_text()
