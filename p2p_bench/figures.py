@@ -96,7 +96,9 @@ def affordance_sheet(model: AffordanceModel, task: str, setting: str, episodes: 
         row[0].set_title(f"test {e}: {r.reason}", fontsize=7,
                          color="green" if r.success else "red")
         c, p = r.choice.candidates, r.choice.placement
-        views = _views(r, n_views) if c is not None else []
+        views = _views(r, n_views) if c is not None and len(c.grasp_volumes) else []
+        if c is not None and not views:
+            row[1].set_title("no grasp candidate: no map", fontsize=7)
         maps = [_best_map(model, r, v) for v in views]
         lo, hi = (np.nanmin(maps), np.nanmax(maps)) if maps else (0.0, 1.0)
         for j, (v, m) in enumerate(zip(views, maps, strict=True)):
