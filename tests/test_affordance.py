@@ -12,7 +12,18 @@ H, W = 120, 160
 
 
 def _fit(model, depth, tsdfs, labels, steps, lr=3e-3):
-    """Train on (orientation index, pixel) labels of one view; returns the last loss."""
+    """Train on (orientation index, pixel) labels of one view; returns the last loss. On one
+    thread: these few-step fits are chaotic, and a different summation order (2 threads)
+    can change where they end up."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return _steps(model, depth, tsdfs, labels, steps, lr)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _steps(model, depth, tsdfs, labels, steps, lr):
     opt = torch.optim.Adam(model.parameters(), lr=lr)
     for _ in range(steps):
         logits = model.scores(depth, tsdfs)
@@ -71,7 +82,7 @@ def test_the_orientation_decides_where_a_bar_fits():
     quarter = torch.tensor([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     tsdfs = rotate_tsdf(bar, torch.stack([torch.eye(3), quarter]))
     labels = [(0, (42, 60)), (1, (120, 60))]
-    _fit(model, depth, tsdfs, labels, steps=200)
+    _fit(model, depth, tsdfs, labels, steps=300)
     with torch.no_grad():
         s = model.scores(depth, tsdfs)
     (u0, _), (u1, _) = _argmax(s[0, 0]), _argmax(s[0, 1])
