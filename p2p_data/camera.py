@@ -110,7 +110,7 @@ def pose_from_gl_view(view: Sequence[float]) -> np.ndarray:
 
 # Where inside a pixel a renderer samples the scene, in OpenGL window coordinates (x right,
 # y up, pixel (i, j) covering [i, i + 1] x [j, j + 1]). OpenGL samples pixel centres; pybullet's
-# TinyRenderer samples the lower-left corner (measured: tests/test_sim.py).
+# TinyRenderer samples the lower-left corner (measured: tests/data/sim/test_sim.py).
 GL_PIXEL_CENTRE: tuple[float, float] = (0.5, 0.5)
 
 

@@ -1,7 +1,8 @@
-"""pick2place models: the object model (shell, TSDF, grasps, pick-place conversion) now;
-the scene representations, Pick2Place and the baselines as they land.
+"""pick2place models: the object model, scene representations, Pick2Place and the baselines.
 
-Modules: ``shell`` (shells and the oracle predictor), ``shell_data`` and ``shell_net`` (the
-learned predictor), ``tsdf`` (object TSDF, rotation), ``grasps`` (antipodal sampler),
-``conversion`` (R_insert, R_object, placement from a pixel, f_p).
+Subpackages: ``object`` (shells, TSDF, grasps), ``scene`` (scene representations and
+insertion views), ``pick2place`` (the affordance model, candidates, labels, policy,
+training) and ``baselines`` (GT-State MLP, TransporterNet-SE(3)); ``checkpoints`` reads and
+writes every model's checkpoint. Data flows one way: ``p2p_data`` -> ``p2p_models`` ->
+``p2p_bench``.
 """

@@ -4,7 +4,7 @@ One ``torch.save`` file holding ``kind`` ("p2p-affordance", "p2p-gt-state",
 "p2p-transporter"), the weights,
 the model config, the training seeds and any training config (JSON-ready dicts), the package
 version, and the identity of each dataset trained on: its path, ``config_sha256`` (the
-store's identity, :mod:`p2p_data.store`) and the number of committed episodes used, so a
+store's identity, :mod:`p2p_data.store.episodes`) and the number of committed episodes used, so a
 result can be traced to exactly the data that made it. Loading checks the kind and
 rebuilds the model from its config.
 """
@@ -19,11 +19,11 @@ import torch
 
 from p2p_data.config import from_dict, to_dict
 from p2p_data.errors import UserError
-from p2p_data.store import committed_episodes, open_store
+from p2p_data.store.episodes import committed_episodes, open_store
 from p2p_data.version import package_version
-from p2p_models.affordance import AffordanceConfig, AffordanceModel
-from p2p_models.gt_state import GTStateConfig, GTStateMLP
-from p2p_models.transporter import TransporterConfig, TransporterSE3
+from p2p_models.baselines.gt_state import GTStateConfig, GTStateMLP
+from p2p_models.baselines.transporter import TransporterConfig, TransporterSE3
+from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
 
 KIND = "p2p-affordance"
 GT_STATE_KIND = "p2p-gt-state"

@@ -2,7 +2,7 @@
 
 import pytest
 
-from p2p_data.sim import SimConfig, SimEnv
+from p2p_data.sim.world import SimConfig, SimEnv
 
 
 def egl_available() -> bool:

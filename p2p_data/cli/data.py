@@ -10,14 +10,19 @@ from pathlib import Path
 
 import numpy as np
 
-from p2p_data.captures import CaptureSet
 from p2p_data.cli.common import run
-from p2p_data.episode_sheet import episode_sheet, grid_sheet
+from p2p_data.config import from_dict
 from p2p_data.errors import UserError
-from p2p_data.inspection import format_info, store_info, verify_store
-from p2p_data.store import committed_episodes, open_store
+from p2p_data.generation.config import GenConfig
+from p2p_data.sim.captures import CaptureSet
+from p2p_data.store.episodes import committed_episodes, open_store
+from p2p_data.store.inspection import format_info, store_info, verify_store
+from p2p_data.viz.episode_sheet import episode_sheet, grid_sheet
 
 PROG = "p2p-data"
+
+
+STORE_HELP = "store written by p2p-gen: a folder or an fsspec URL (s3://bucket/prefix)"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -27,21 +32,18 @@ def build_parser() -> argparse.ArgumentParser:
                           description="Print what a store holds: task, split, schema version, "
                                       "committed episodes, size on disk, and per array its "
                                       "shape, dtype and stored bytes.")
-    info.add_argument("path", help="store written by p2p-gen: a folder or an fsspec URL "
-                      "(s3://bucket/prefix)")
+    info.add_argument("path", help=STORE_HELP)
     info.add_argument("--json", action="store_true", help="one JSON object instead of text")
     verify = sub.add_parser("verify", help="decode every committed episode, check checksums",
                             description="Decode every committed episode and compare each "
                                         "array's CRC-32 with its commit marker. Exit 0 when "
                                         "sound, 1 naming each bad episode otherwise.")
-    verify.add_argument("path", help="store written by p2p-gen: a folder or an fsspec URL "
-                      "(s3://bucket/prefix)")
+    verify.add_argument("path", help=STORE_HELP)
     export = sub.add_parser("export", help="write an episode's captures as transforms.json",
                             description="Write one episode's captures as a nerfstudio / "
                                         "instant-ngp transforms.json folder (RGB PNGs, depth "
                                         "PNGs in mm, OpenGL camera-to-world poses).")
-    export.add_argument("path", help="store written by p2p-gen: a folder or an fsspec URL "
-                      "(s3://bucket/prefix)")
+    export.add_argument("path", help=STORE_HELP)
     export.add_argument("--episode", type=int, default=0, help="committed episode number")
     export.add_argument("--out", type=Path, required=True, help="output folder")
     show = sub.add_parser("show", help="an episode as one picture (PNG), or a grid of episodes",
@@ -49,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
                                       "object view, and one capture with the target box and "
                                       "the stored placements projected into it; or, with "
                                       "--grid N, the first capture of N episodes. Headless.")
-    show.add_argument("path", help="store written by p2p-gen: a folder or an fsspec URL")
+    show.add_argument("path", help=STORE_HELP)
     show.add_argument("--episode", type=int, default=0, help="committed episode index")
     show.add_argument("--grid", type=int, metavar="N",
                       help="instead: the first capture of the first N committed episodes")
@@ -84,18 +86,18 @@ def _verify(path: Path) -> int:
 
 
 def _export(path: Path, episode: int, out: Path) -> int:
-    from p2p_data.dataset import EpisodeDataset  # torch: only for this command
-    from p2p_data.transforms_json import export_captures
+    from p2p_data.interop.transforms_json import export_captures
+    from p2p_data.store.dataset import EpisodeDataset  # torch: only for this command
 
     ds = EpisodeDataset(path, keys=["captures/rgb", "captures/depth", "captures/T_world_cam"])
     if not 0 <= episode < len(ds):
         raise UserError(f"{path}: episode {episode} out of range ({len(ds)} committed)")
     item = ds[episode]
-    cap = ds.config.capture
+    cap = from_dict(GenConfig, ds.config).capture
     captures = CaptureSet(rgb=item["captures/rgb"].numpy(), depth=item["captures/depth"].numpy(),
                           seg=np.zeros(item["captures/depth"].shape, np.int32),
                           intrinsics=cap.intrinsics, T_world_cam=item["captures/T_world_cam"]
-                          .numpy(), near=cap.near, far=cap.far, renderer=ds.config.renderer)
+                          .numpy(), near=cap.near, far=cap.far, renderer=ds.attrs["renderer"])
     print(f"wrote {export_captures(captures, out)}")
     return 0
 

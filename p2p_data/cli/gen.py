@@ -7,12 +7,13 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from p2p_data.cli.common import human_bytes, run
+from p2p_data.cli.common import run
 from p2p_data.config import to_json
-from p2p_data.gen_config import SETTINGS, TASK_NAMES, GenConfig
-from p2p_data.generate import GenSummary, RunOptions, default_workers, generate
+from p2p_data.generation.config import SETTINGS, TASK_NAMES, GenConfig
+from p2p_data.generation.generate import GenSummary, RunOptions, default_workers, generate
 from p2p_data.seeding import SPLITS
-from p2p_data.sim import resolve_renderer
+from p2p_data.sim.world import resolve_renderer
+from p2p_data.store.inspection import human_bytes
 
 PROG = "p2p-gen"
 

@@ -4,10 +4,10 @@ Run from the repository root: ``python results/transporter-block-id-5-overfit/re
 (the demos: ``p2p-gen --task block-insertion --n 5 --setting id``)."""
 import sys
 
-from p2p_bench.rollout import rollout
-from p2p_bench.transporter_run import transporter_decider
-from p2p_data.gen_config import GenConfig
-from p2p_data.store import open_store, read_arrays
+from p2p_bench.methods.rollout import rollout
+from p2p_bench.methods.transporter import transporter_decider
+from p2p_data.generation.config import GenConfig
+from p2p_data.store.episodes import open_store, read_arrays
 from p2p_models.checkpoints import load_transporter
 
 model, meta = load_transporter(sys.argv[1])

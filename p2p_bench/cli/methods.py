@@ -1,0 +1,101 @@
+"""``p2p-bench train`` and ``evaluate``: any registered method (:mod:`p2p_bench.methods`)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from p2p_bench.methods import METHODS, TRAIN_METHODS, TrainRequest, get_method
+from p2p_bench.methods.evaluation import EvalConfig, evaluate, summarise
+from p2p_data.generation.config import TASK_NAMES
+from p2p_models.pick2place.training import AffordanceTrainConfig
+
+
+def _defaults(key: str) -> str:
+    """Each trainable method's default for ``key``, for a help text."""
+    return ", ".join(f"{name} {get_method(name).defaults()[key]}" for name in TRAIN_METHODS
+                     if key in get_method(name).defaults())
+
+
+def _add_train(sub: argparse._SubParsersAction) -> None:
+    d, o = TrainRequest(task=TASK_NAMES[0], data=()), AffordanceTrainConfig()
+    tr = sub.add_parser("train", help="train a method (Pick2Place, GT-State MLP, "
+                                      "TransporterNet-SE(3)) from stored demos or attempts; "
+                                      "writes a checkpoint",
+                        description="Train --method from stored episodes (block insertion: "
+                                    "behaviour cloning from the demonstrations; shelf: the "
+                                    "stored attempts and their sparse reward); Pick2Place can "
+                                    "continue with epsilon-greedy trial and error in the "
+                                    "simulator (--online). Writes the checkpoint.",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    tr.add_argument("--method", choices=TRAIN_METHODS, default="pick2place")
+    tr.add_argument("--task", choices=TASK_NAMES, default="block-insertion")
+    tr.add_argument("--data", nargs="*", default=[], metavar="STORE",
+                    help="episode stores made by p2p-gen")
+    tr.add_argument("--episodes", type=int, default=d.episodes,
+                    help="first N committed episodes per store (the number of demos); -1 all")
+    tr.add_argument("--steps", type=int, help="optimiser steps on stored data (default: "
+                    f"{_defaults('steps')})")
+    tr.add_argument("--batch", type=int, default=o.batch, help="labelled maps per step")
+    tr.add_argument("--lr", type=float, help=f"Adam learning rate (default: {_defaults('lr')})")
+    tr.add_argument("--seed", type=int, default=d.seed, help="training seed")
+    tr.add_argument("--no-augment", action="store_true",
+                    help="transporter: no SE(2) augmentation (to check that it overfits)")
+    tr.add_argument("--online", type=int, default=0, metavar="N",
+                    help="episodes of online trial and error after the stored data")
+    tr.add_argument("--setting", default=d.online_setting,
+                    help="task setting of the online episodes (shelf: full|limited)")
+    tr.add_argument("--epsilon", type=float, default=d.epsilon, help="exploration rate online")
+    tr.add_argument("--updates", type=int, default=d.updates_per_episode,
+                    help="optimiser steps after each online episode")
+    tr.add_argument("--out", type=Path, required=True, help="checkpoint file to write")
+    tr.add_argument("--no-progress", action="store_true", help="no progress bars")
+    tr.set_defaults(func=_train)
+
+
+def _add_evaluate(sub: argparse._SubParsersAction) -> None:
+    d = EvalConfig()
+    ev = sub.add_parser("evaluate", help="run a checkpoint on fixed test seeds; one CSV row "
+                                         "per episode",
+                        description="Build each test episode from its seed, let the policy "
+                                    "choose a placement, execute it in the simulator; write "
+                                    "one row per episode and print the success rate.",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    ev.add_argument("--method", choices=METHODS, default=d.method,
+                    help="oracle: ground truth picks among Pick2Place's own candidates "
+                         "(block insertion; no checkpoint)")
+    ev.add_argument("--task", choices=TASK_NAMES, default=d.task)
+    ev.add_argument("--setting", default=d.setting,
+                    help="block: id|ood; shelf: full|limited (default: the task's first)")
+    ev.add_argument("--episodes", type=int, default=d.episodes, help="test episodes")
+    ev.add_argument("--seed", type=int, default=d.seed, help="base seed of the test split")
+    ev.add_argument("--checkpoint", type=Path, help="made by p2p-bench train")
+    ev.add_argument("--out", type=Path, required=True, help="CSV of per-episode results")
+    ev.add_argument("--no-progress", action="store_true", help="no progress bars")
+    ev.set_defaults(func=_evaluate)
+
+
+def _train(args: argparse.Namespace) -> None:
+    method = get_method(args.method)
+    req = TrainRequest(task=args.task, data=tuple(str(p) for p in args.data),
+                       episodes=args.episodes, seed=args.seed, steps=args.steps, lr=args.lr,
+                       batch=args.batch, augment=not args.no_augment,
+                       online_episodes=args.online, online_setting=args.setting,
+                       epsilon=args.epsilon, updates_per_episode=args.updates)
+    metrics = method.train(req, args.out, progress=not args.no_progress)
+    if metrics.get("is_main", True):
+        print(method.describe(metrics, args.out))
+
+
+def _evaluate(args: argparse.Namespace) -> None:
+    cfg = EvalConfig(task=args.task, setting=args.setting, episodes=args.episodes,
+                     seed=args.seed, method=args.method)
+    rows = evaluate(cfg, args.checkpoint, args.out, progress=not args.no_progress)
+    print(f"{args.method} on {cfg.task} {cfg.gen_config().setting}: {summarise(rows)}; "
+          f"rows {args.out}")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``train`` and ``evaluate``."""
+    _add_train(sub)
+    _add_evaluate(sub)

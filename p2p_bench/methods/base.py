@@ -1,0 +1,94 @@
+"""The method interface: train from stores, load a checkpoint as a decider, describe a run.
+
+A :class:`Method` is a stateless description, one instance per method, found by name in the
+registry (:data:`p2p_bench.methods.METHODS`, as Ravens' ``agents.names``). ``p2p-bench
+train``, ``evaluate`` and ``run`` dispatch through it; adding a method is one module with
+its :class:`Method` subclass and one registry line.
+
+A :class:`TrainRequest` says what to train on, in the same words for every method; a value
+left ``None`` takes the method's own default (:meth:`Method.defaults` lists them).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from p2p_bench.methods.rollout import Decider
+from p2p_data.errors import UserError
+
+
+@dataclass(frozen=True)
+class TrainRequest:
+    """What to train on: the task, stores (made by p2p-gen), the first ``episodes`` of each
+    (-1: all; the number of demos), the training seed, and optional overrides."""
+
+    task: str
+    data: tuple[str, ...]
+    episodes: int = -1
+    seed: int = 0
+    steps: int | None = None
+    lr: float | None = None
+    batch: int | None = None
+    augment: bool = True
+    """TransporterNet-SE(3): SE(2) augmentation (off to check that it overfits)."""
+    online_episodes: int = 0
+    """Pick2Place: episodes of online trial and error after the stored data."""
+    online_setting: str = "full"
+    epsilon: float = 0.3
+    updates_per_episode: int = 10
+
+
+class Method(ABC):
+    """One method (module docstring)."""
+
+    name: str
+    """Registry key, as ``--method`` takes it."""
+    trains: bool = True
+    """False: nothing to train (an oracle); evaluated without a checkpoint."""
+    learns_online: bool = False
+    """Whether it can learn by trial and error in the simulator (``--online``)."""
+
+    def train(self, req: TrainRequest, out: Path, progress: bool = True) -> dict[str, Any]:
+        """Train on ``req`` and write the checkpoint to ``out``; the run's metrics."""
+        if not self.trains:
+            raise UserError(f"{self.name} needs no training; evaluate it directly")
+        if req.online_episodes and not self.learns_online:
+            raise UserError(f"{self.name} learns from stored attempts only; drop --online")
+        if not req.data and not req.online_episodes:
+            raise UserError(f"{self.name}: nothing to train on: give --data STORE (p2p-gen "
+                            f"makes one)" + (" or --online N" if self.learns_online else ""))
+        return self._train(req, out, progress)
+
+    @abstractmethod
+    def _train(self, req: TrainRequest, out: Path, progress: bool) -> dict[str, Any]:
+        """:meth:`train` once the request is checked."""
+
+    @abstractmethod
+    def decider(self, task: str, checkpoint: Path | None
+                ) -> tuple[Decider, dict[str, Any]]:
+        """The method's decider for ``task`` and the checkpoint's record (``training``,
+        ``seeds``; empty for a method without one)."""
+
+    def defaults(self) -> dict[str, Any]:
+        """The method's defaults for the overridable :class:`TrainRequest` values."""
+        return {}
+
+    def describe(self, metrics: dict[str, Any], out: Path) -> str:
+        """One line on a finished training run."""
+        return (f"{self.name}: {metrics['samples']} samples from {metrics['episodes']} stored "
+                f"episodes; loss {metrics['first_loss']:.3f} -> {metrics['final_loss']:.3f}; "
+                f"{metrics['seconds']:.0f} s; checkpoint {out}")
+
+    def check_task(self, task: str) -> None:
+        """Raise a :class:`p2p_data.errors.ConfigError` if the method cannot act on
+        ``task`` (every task, unless a method says otherwise)."""
+        return None
+
+
+def need_checkpoint(method: str, checkpoint: Path | None) -> Path:
+    if checkpoint is None:
+        raise UserError(f"{method} needs --checkpoint (p2p-bench train makes one)")
+    return checkpoint

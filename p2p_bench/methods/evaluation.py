@@ -1,0 +1,130 @@
+"""``p2p-bench evaluate``: a trained method on fixed test seeds, one result row per episode.
+
+Test episodes are those of the ``test`` split (:func:`p2p_data.seeding.episode_seed`), which
+never share a seed with training episodes; episode ``i`` is the same scene whatever else
+runs. Methods (:data:`METHODS`): a Pick2Place, GT-State MLP or TransporterNet-SE(3)
+checkpoint, or ``oracle`` (ground truth's choice among Pick2Place's candidates).
+
+Each row (:data:`COLUMNS`) holds the method, the table (task), the setting, the number of
+demonstrations and the training seed (from the checkpoint), the episode index and seed,
+success (0/1), the outcome's reason (:data:`p2p_data.store.schema.REASONS`, or
+:data:`p2p_bench.methods.rollout.NO_PLACEMENT`), the decision time (s), and Ravens' looser success
+criterion where the task reports one. Rows go to a CSV, with the run's config beside it
+(``.json``), and the summary gives the success rate with its 95% Wilson interval.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from p2p_bench.methods import METHODS as REGISTRY
+from p2p_bench.methods import get_method
+from p2p_bench.methods.rollout import rollout
+from p2p_data.assets.object_library import ObjectLibrary
+from p2p_data.config import require, to_dict
+from p2p_data.generation.config import GenConfig
+from p2p_data.seeding import episode_seed
+from p2p_data.version import package_version
+from p2p_models.pick2place.candidates import CandidateConfig
+
+METHODS = tuple(REGISTRY)
+"""The methods ``--method`` takes (the registry :data:`p2p_bench.methods.METHODS`, in its
+order); ``oracle``: ground truth's choice among Pick2Place's own candidates
+(:mod:`p2p_bench.methods.oracle`); it needs no checkpoint."""
+COLUMNS = ("method", "table", "setting", "n_demos", "train_seed", "episode", "episode_seed",
+           "success", "reason", "decision_s", "ravens_success")
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """Which test episodes: task, setting, how many, base seed."""
+
+    task: str = "block-insertion"
+    setting: str = ""
+    episodes: int = 20
+    seed: int = 0
+    method: str = "pick2place"
+
+    def __post_init__(self) -> None:
+        require(self.episodes >= 1, f"episodes must be >= 1, got {self.episodes}")
+        require(self.method in METHODS, f"method must be one of {METHODS}, got "
+                f"{self.method!r}")
+        GenConfig(task=self.task, n=self.episodes, split="test", setting=self.setting,
+                  seed=self.seed)  # validates task and setting
+        get_method(self.method).check_task(self.task)
+
+    def gen_config(self) -> GenConfig:
+        return GenConfig(task=self.task, n=self.episodes, split="test", setting=self.setting,
+                         seed=self.seed)
+
+
+def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """95% Wilson score interval of a success rate (fractions); (nan, nan) when n = 0."""
+    if n == 0:
+        return float("nan"), float("nan")
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool = True
+             ) -> list[dict[str, Any]]:
+    """Run every test episode (module docstring); rows written to ``out`` (CSV)."""
+    decider, ckpt = get_method(cfg.method).decider(cfg.task, checkpoint)
+    gen = cfg.gen_config()
+    task_cfg = gen.task_config()
+    lib, rows = ObjectLibrary("hull"), []
+    bar = tqdm(range(cfg.episodes), desc=f"evaluate {cfg.task} {gen.setting}", unit="ep",
+               disable=not progress)
+    for i in bar:
+        seed = episode_seed(cfg.seed, cfg.task, "test", i)
+        r = rollout(decider, cfg.task, task_cfg, seed, lib)
+        details = r.outcome.details if r.outcome is not None else {}
+        rows.append({"method": cfg.method, "table": cfg.task, "setting": gen.setting,
+                     "n_demos": ckpt["training"].get("n_demos", ""),
+                     "train_seed": ckpt["seeds"].get("train", ""), "episode": i,
+                     "episode_seed": seed, "success": int(r.success), "reason": r.reason,
+                     "decision_s": round(r.decision_s, 3),
+                     "ravens_success": ("" if "ravens_success" not in details
+                                        else int(details["ravens_success"]))})
+        bar.set_postfix(success=f"{sum(x['success'] for x in rows)}/{len(rows)}")
+    write_rows(out, rows, {"eval": to_dict(cfg),
+                           "checkpoint": None if checkpoint is None else str(checkpoint),
+                           "candidates": to_dict(CandidateConfig.for_task(cfg.task)),
+                           "package_version": package_version()})
+    return rows
+
+
+def write_rows(out: Path, rows: list[dict[str, Any]], config: dict[str, Any]) -> None:
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with open(out, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    out.with_suffix(".json").write_text(json.dumps(config, indent=2) + "\n")
+
+
+def summarise(rows: list[dict[str, Any]]) -> str:
+    n, k = len(rows), sum(int(r["success"]) for r in rows)
+    lo, hi = wilson(k, n)
+    reasons: dict[str, int] = {}
+    for r in rows:
+        reasons[r["reason"]] = reasons.get(r["reason"], 0) + 1
+    t = np.array([float(r["decision_s"]) for r in rows])
+    line = (f"success {k}/{n} = {100 * k / n:.1f}% (95% Wilson {100 * lo:.1f}-{100 * hi:.1f}%)"
+            f"; decision {np.median(t):.2f} s median; outcomes: "
+            + ", ".join(f"{a} {b}" for a, b in sorted(reasons.items())))
+    rav = [int(r["ravens_success"]) for r in rows if r["ravens_success"] != ""]
+    if rav:
+        line += f"; Ravens' criterion {sum(rav)}/{len(rav)}"
+    return line

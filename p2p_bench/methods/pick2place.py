@@ -1,0 +1,275 @@
+"""``p2p-bench train``: fit the Pick2Place affordance model and write its checkpoint.
+
+Data sources, one loop (:func:`p2p_models.pick2place.training.train_affordance`):
+
+* **stored episodes** (``data``): a block-insertion store's demonstrations give behaviour
+  cloning labels (:func:`p2p_models.pick2place.labels.demo_labels`: the placement the demonstrator
+  reached, as up to ``max_labels`` of the policy's own (grasp, direction) pairs, with
+  negatives); a shelf store's attempts give trial-and-error labels with their sparse reward
+  (:func:`p2p_models.pick2place.labels.attempt_label`). ``episodes`` takes the first N committed
+  episodes (the benchmark's number of demos); failed demonstrations are skipped and counted.
+* **online trial and error** (``online_episodes``): after the offline steps, each episode of
+  the train split (seeds from index ``ONLINE_OFFSET`` on, apart from the stored ones) is
+  decided epsilon-greedily (:mod:`p2p_bench.methods.rollout`), executed in the simulator, labelled
+  by its reward, added to the replay buffer, and followed by ``updates_per_episode`` steps.
+
+Every draw comes from Generators seeded by ``seed``; the checkpoint
+(:mod:`p2p_models.checkpoints`) holds the weights, this config, the seed, the stores'
+identities and the training metrics.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from p2p_bench.methods.base import Method, TrainRequest, need_checkpoint
+from p2p_bench.methods.rollout import Decider, model_decider, rollout
+from p2p_bench.methods.trainer import (
+    StepBar,
+    TrainingData,
+    first_episodes,
+    loss_metrics,
+    open_training_data,
+    seeded,
+)
+from p2p_data.assets.object_library import ObjectLibrary
+from p2p_data.config import require, to_dict
+from p2p_data.errors import UserError
+from p2p_data.generation.config import GenConfig
+from p2p_data.geometry import invert_transform
+from p2p_data.seeding import episode_seed
+from p2p_data.store.episodes import Store, read_arrays
+from p2p_data.tasks import TASKS, get_task
+from p2p_data.tasks.agent_input import from_store
+from p2p_models.checkpoints import load_affordance, save_affordance
+from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
+from p2p_models.pick2place.candidates import CandidateConfig, Candidates, make_candidates
+from p2p_models.pick2place.data_parallel import current_world, process_group
+from p2p_models.pick2place.labels import attempt_label, demo_labels
+from p2p_models.pick2place.training import (
+    AffordanceTrainConfig,
+    MapSample,
+    attempt_sample,
+    demo_sample,
+    train_affordance,
+)
+
+ONLINE_OFFSET = 1_000_000
+"""First train-split episode index of online trial and error."""
+DATA_STREAM = 0x64617431
+
+
+@dataclass(frozen=True)
+class TrainRunConfig:
+    """What ``p2p-bench train`` does (module docstring)."""
+
+    task: str = "block-insertion"
+    data: tuple[str, ...] = ()
+    episodes: int = -1
+    """Stored episodes used per store, the first ones; -1: all committed."""
+    seed: int = 0
+    optim: AffordanceTrainConfig = field(default_factory=AffordanceTrainConfig)
+    model: AffordanceConfig = field(default_factory=AffordanceConfig)
+    max_labels: int = 4
+    max_error_deg: float = 15.0
+    online_episodes: int = 0
+    online_setting: str = "full"
+    epsilon: float = 0.3
+    updates_per_episode: int = 10
+
+    def __post_init__(self) -> None:
+        require(self.task in TASKS, f"task must be one of {', '.join(TASKS)}, got "
+                f"{self.task!r}")
+        require(self.episodes == -1 or self.episodes >= 1, "episodes must be >= 1 (or -1)")
+        require(bool(self.data) or self.online_episodes > 0, "nothing to train on: give "
+                "--data STORE (p2p-gen makes one) or --online N")
+        require(0.0 <= self.epsilon <= 1.0, f"epsilon must be in [0, 1], got {self.epsilon}")
+        require(self.online_episodes >= 0 and self.updates_per_episode >= 0,
+                "online_episodes and updates_per_episode must be >= 0")
+
+    def candidates(self) -> CandidateConfig:
+        return CandidateConfig.for_task(self.task)
+
+
+@dataclass
+class Collected:
+    """Samples made from stored data, and what was skipped."""
+
+    samples: list[MapSample] = field(default_factory=list)
+    episodes: int = 0
+    failed_demos: int = 0
+    unlabelled: int = 0
+
+
+def _demo_samples(c: Candidates, a: dict[str, np.ndarray], T0: np.ndarray,
+                  cfg: TrainRunConfig, rng: np.random.Generator) -> list[MapSample] | None:
+    if float(a["attempts/reward"][0]) != 1.0:
+        return None
+    T_placed = a["attempts/T_place"][0] @ invert_transform(a["attempts/T_pick"][0]) @ T0
+    labels = demo_labels(c, T0, T_placed, cfg.max_error_deg, cfg.max_labels, max_miss=0.012)
+    T_O0 = c.T_world_C @ c.tsdf.T_cam_O
+    T_goal_O = T_placed @ invert_transform(T0) @ T_O0
+    return [demo_sample(c, lab, T_goal_O, rng) for lab in labels]
+
+
+def _attempt_samples(c: Candidates, a: dict[str, np.ndarray]) -> list[MapSample]:
+    """One sample per stored attempt; empty slots (reason -1: the explorer found fewer
+    attempts than the store has room for) are skipped."""
+    out = []
+    for T_pick, d, T_place, r, why in zip(a["attempts/T_pick"], a["attempts/a_insert"],
+                                          a["attempts/T_place"], a["attempts/reward"],
+                                          a["attempts/reason"], strict=True):
+        if int(why) < 0:
+            continue
+        lab = attempt_label(c, T_pick, d, T_place, float(r))
+        if lab is not None:
+            out.append(attempt_sample(lab))
+    return out
+
+
+def collect_stored(store: Store, cfg: TrainRunConfig, progress: bool = True) -> Collected:
+    """Samples from a store's first episodes (module docstring)."""
+    if store.attrs["task"] != cfg.task:
+        raise UserError(f"{store.path} holds {store.attrs['task']} episodes, not {cfg.task}")
+    from_demos = get_task(cfg.task).learns_from_demos
+    if "attempts/reward" not in store.arrays:
+        raise UserError(f"{store.path} stores no attempts to learn from; make it with "
+                        f"p2p-gen --attempts K (K >= 1)")
+    out, lib = Collected(), ObjectLibrary("hull")
+    for i in tqdm(first_episodes(store, cfg.episodes), desc="labelling episodes", unit="ep",
+                  disable=not progress):
+        inp = from_store(store, i, lib)
+        c = make_candidates(inp, cfg.candidates(), np.random.default_rng([inp.seed, DATA_STREAM]))
+        a = read_arrays(store, i, [k for k in store.arrays if k.startswith("attempts/")])
+        rng = np.random.default_rng([cfg.seed, i, DATA_STREAM])
+        made = (_demo_samples(c, a, inp.truth.T_world_object0, cfg, rng) if from_demos
+                else _attempt_samples(c, a))
+        out.episodes += 1
+        if made is None:
+            out.failed_demos += 1
+            continue
+        out.unlabelled += not made
+        out.samples += made
+    return out
+
+
+def _online(model: AffordanceModel, buffer: list[MapSample], cfg: TrainRunConfig,
+            rng: np.random.Generator, progress: bool) -> dict[str, int]:
+    task_cfg = GenConfig(task=cfg.task, n=1, setting=cfg.online_setting).task_config()
+    lib, stats = ObjectLibrary("hull"), {"episodes": 0, "successes": 0, "labelled": 0}
+    bar = tqdm(range(cfg.online_episodes), desc="trial and error", unit="ep",
+               disable=not progress)
+    for e in bar:
+        seed = episode_seed(cfg.seed, cfg.task, "train", ONLINE_OFFSET + e)
+        r = rollout(model_decider(model, cfg.candidates(), cfg.epsilon), cfg.task, task_cfg,
+                    seed, lib)
+        stats["episodes"] += 1
+        stats["successes"] += r.success
+        p, c = r.choice.placement, r.choice.candidates
+        if p is not None and c is not None and r.outcome is not None:
+            lab = attempt_label(c, p.T_pick, p.a_insert, p.T_place, r.outcome.reward)
+            if lab is not None:
+                buffer.append(attempt_sample(lab))
+                stats["labelled"] += 1
+        if buffer and cfg.updates_per_episode:
+            steps = AffordanceTrainConfig(cfg.updates_per_episode, cfg.optim.batch,
+                                          cfg.optim.lr, cfg.optim.weight_decay)
+            train_affordance(model, buffer, steps, rng)
+        bar.set_postfix(success=f"{stats['successes']}/{stats['episodes']}")
+    return stats
+
+
+def _collect(data: TrainingData, cfg: TrainRunConfig, progress: bool
+             ) -> tuple[list[MapSample], dict[str, int]]:
+    buffer: list[MapSample] = []
+    counts = {"episodes": 0, "failed_demos": 0, "unlabelled": 0}
+    for store in data.stores:
+        got = collect_stored(store, cfg, progress)
+        buffer += got.samples
+        for k in counts:
+            counts[k] += getattr(got, k)
+    if not buffer and not cfg.online_episodes:
+        raise UserError(f"no labelled placement in {', '.join(cfg.data)}: {counts['episodes']} "
+                        f"episodes, {counts['failed_demos']} failed demonstrations, "
+                        f"{counts['unlabelled']} without a usable label; use more episodes")
+    return buffer, counts
+
+
+def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> dict[str, Any]:
+    """Train (module docstring), write the checkpoint to ``out``; the metrics. Under
+    torchrun the optimiser steps are shared among the processes and rank 0 writes the
+    checkpoint (:mod:`p2p_models.pick2place.data_parallel`)."""
+    start = time.perf_counter()
+    world = current_world()
+    if world.size > 1 and cfg.online_episodes:
+        raise UserError("online trial and error runs in one process; drop --online or run "
+                        "without torchrun")
+    progress = progress and world.is_main
+    data = open_training_data(cfg.data, cfg.task, cfg.episodes)
+    buffer, counts = _collect(data, cfg, progress)
+    model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model))
+    rng = np.random.default_rng([cfg.seed, 0x7472616E])
+    bar = StepBar(cfg.optim.steps if buffer else 0, "training", progress)
+    losses = train_affordance(model, buffer, cfg.optim, rng, bar) if buffer else []
+    bar.close()
+    online = _online(model, buffer, cfg, rng, progress) if cfg.online_episodes else {}
+    metrics = loss_metrics(losses, start, **counts, samples=len(buffer), online=online,
+                           processes=world.size)
+    if world.is_main:
+        n_demos = counts["episodes"] if cfg.data else 0
+        save_affordance(out, model, {"train": cfg.seed}, data.identities,
+                        {**to_dict(cfg), "n_demos": n_demos,
+                         "candidates": to_dict(cfg.candidates())}, metrics)
+    return metrics
+
+
+def _given(value: float | None, default: float) -> float:
+    """An override, or the default where none was given (0 stays 0, so the config refuses
+    it)."""
+    return default if value is None else value
+
+
+class Pick2Place(Method):
+    """The paper's method: behaviour cloning from stored demos, or trial and error from
+    stored attempts and online episodes; under torchrun the steps are data-parallel."""
+
+    name = "pick2place"
+    learns_online = True
+
+    def defaults(self) -> dict[str, Any]:
+        d = AffordanceTrainConfig()
+        return {"steps": d.steps, "lr": d.lr, "batch": d.batch}
+
+    def _train(self, req: TrainRequest, out: Path, progress: bool) -> dict[str, Any]:
+        d = AffordanceTrainConfig()
+        optim = AffordanceTrainConfig(steps=int(_given(req.steps, d.steps)),
+                                      batch=int(_given(req.batch, d.batch)),
+                                      lr=_given(req.lr, d.lr))
+        cfg = TrainRunConfig(task=req.task, data=req.data, episodes=req.episodes,
+                             seed=req.seed, optim=optim, online_episodes=req.online_episodes,
+                             online_setting=req.online_setting, epsilon=req.epsilon,
+                             updates_per_episode=req.updates_per_episode)
+        with process_group() as world:
+            metrics = train_pick2place(cfg, out, progress)
+        return {**metrics, "is_main": world.is_main}
+
+    def decider(self, task: str, checkpoint: Path | None) -> tuple[Decider, dict[str, Any]]:
+        model, ckpt = load_affordance(need_checkpoint(self.name, checkpoint))
+        return model_decider(model, CandidateConfig.for_task(task)), ckpt
+
+    def describe(self, m: dict[str, Any], out: Path) -> str:
+        loss = ("no offline steps" if m["first_loss"] is None
+                else f"loss {m['first_loss']:.3f} -> {m['final_loss']:.3f}")
+        online = m["online"]
+        extra = (f"; online {online['successes']}/{online['episodes']} successes"
+                 if online else "")
+        return (f"{m['samples']} labelled maps from {m['episodes']} stored episodes "
+                f"({m['failed_demos']} failed demos, {m['unlabelled']} without a label); "
+                f"{loss}{extra}; {m['seconds']:.0f} s on {m['processes']} process(es); "
+                f"checkpoint {out}")

@@ -1,0 +1,103 @@
+"""The training skeleton every method shares: stores in, seeded model, progress, metrics.
+
+Each trainer (Pick2Place, GT-State MLP, TransporterNet-SE(3)) does the same around its own
+fitting loop: open the training stores and check their task (:func:`open_training_data`),
+take the first N committed episodes of each (:func:`first_episodes`: the number of demos),
+build its model under a seeded torch generator (:func:`seeded`), show a step bar with the
+loss (:class:`StepBar`), and record the same metrics (:func:`loss_metrics`: first loss as
+the mean of the first 20 steps, final loss as the mean of the last 50, seconds) and the
+stores' identities (:attr:`TrainingData.identities`) in its checkpoint.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from p2p_data.errors import UserError
+from p2p_data.store.episodes import Store, committed_episodes, open_store
+from p2p_models.checkpoints import DatasetIdentity
+
+M = TypeVar("M")
+
+
+def first_episodes(store: Store, n: int) -> list[int]:
+    """The first ``n`` committed episodes of ``store`` (all for -1); a one-line error if it
+    holds fewer."""
+    ids = sorted(committed_episodes(store))
+    if n > len(ids):
+        raise UserError(f"{store.path} holds {len(ids)} committed episodes, fewer than the "
+                        f"{n} asked for; generate more with p2p-gen --resume")
+    return ids if n == -1 else ids[:n]
+
+
+@dataclass
+class TrainingData:
+    """The open training stores and, per store, the episodes used."""
+
+    stores: list[Store] = field(default_factory=list)
+    episodes: list[list[int]] = field(default_factory=list)
+
+    @property
+    def n_episodes(self) -> int:
+        return sum(len(e) for e in self.episodes)
+
+    @property
+    def identities(self) -> list[DatasetIdentity]:
+        return [DatasetIdentity(str(st.path), st.attrs["config_sha256"], len(ids))
+                for st, ids in zip(self.stores, self.episodes, strict=True)]
+
+    def __iter__(self):
+        return iter(zip(self.stores, self.episodes, strict=True))
+
+
+def open_training_data(paths: list[str] | tuple[str, ...], task: str, episodes: int
+                       ) -> TrainingData:
+    """Open each store, check that it holds ``task``'s episodes and enough of them."""
+    data = TrainingData()
+    for path in paths:
+        store = open_store(path, mode="r")
+        if store.attrs["task"] != task:
+            raise UserError(f"{path} holds {store.attrs['task']} episodes, not {task}")
+        data.stores.append(store)
+        data.episodes.append(first_episodes(store, episodes))
+    return data
+
+
+def seeded(seed: int, make: Callable[[], M]) -> M:
+    """``make()`` under torch's generator seeded with ``seed``, leaving the global one as
+    it was."""
+    with torch.random.fork_rng():
+        torch.manual_seed(seed)
+        return make()
+
+
+class StepBar:
+    """A step progress bar with the latest loss (every 20 steps); call it as a trainer's
+    step callback ``(step, loss)``."""
+
+    def __init__(self, total: int, desc: str, progress: bool, digits: int = 3) -> None:
+        self.bar = tqdm(total=total, desc=desc, unit="step", disable=not progress)
+        self.digits = digits
+
+    def __call__(self, i: int, loss: float) -> None:
+        self.bar.update(1)
+        if i % 20 == 0:
+            self.bar.set_postfix(loss=f"{loss:.{self.digits}f}")
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def loss_metrics(losses: list[float], start: float, **extra: Any) -> dict[str, Any]:
+    """The metrics every checkpoint records: first loss (mean of the first 20 steps), final
+    loss (mean of the last 50), seconds since ``start``; None losses without steps."""
+    return {**extra, "first_loss": float(np.mean(losses[:20])) if losses else None,
+            "final_loss": float(np.mean(losses[-50:])) if losses else None,
+            "seconds": time.perf_counter() - start}

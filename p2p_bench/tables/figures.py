@@ -1,0 +1,149 @@
+"""``p2p-bench report --figures``: success against demos, and Pick2Place's affordance maps.
+
+* ``success_vs_demos.png``: Table I's cells, success % against the number of demos (log
+  axis) per method, ID solid and OOD dashed, 95% Wilson intervals as error bars; the paper's
+  values as hollow markers. Cells without rows are not drawn.
+* ``affordance_<table>.png``: like the paper's qualitative figures. For a few test episodes
+  (the first of the test split) of a Pick2Place checkpoint in the runs folder, one row each:
+  the first capture, then four insertion views (the chosen one first, framed red), each the
+  rendered depth with the best affordance over all grasps (sigmoid of the max logit, colours
+  scaled to the episode's range) laid over it and the chosen pixel marked; the title gives
+  the outcome.
+
+Headless (matplotlib's Agg backend).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+
+from p2p_bench.methods.rollout import Rollout, model_decider, rollout
+from p2p_bench.tables.paper import (
+    BLOCK_DEMOS,
+    METHOD_LABELS,
+    METHOD_ORDER,
+    PAPER_TABLES,
+    block_column,
+)
+from p2p_bench.tables.report import Cell
+from p2p_data.assets.object_library import ObjectLibrary
+from p2p_data.generation.config import GenConfig
+from p2p_data.seeding import episode_seed
+from p2p_models.checkpoints import load_affordance
+from p2p_models.pick2place.affordance import AffordanceModel
+from p2p_models.pick2place.candidates import CandidateConfig
+
+
+def success_vs_demos(cells: list[Cell], path: Path) -> Path:
+    """Draw Table I's cells (module docstring) to ``path``."""
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    table = PAPER_TABLES["block-insertion"]
+    by = {(c.method, c.column): c for c in cells if c.table == table.task}
+    for k, method in enumerate(METHOD_ORDER):
+        colour = f"C{k}"
+        for setting, style in (("id", "-"), ("ood", "--")):
+            pts = [(n, by[(method, block_column(setting, n))]) for n in BLOCK_DEMOS
+                   if (method, block_column(setting, n)) in by]
+            ours = [(n, c) for n, c in pts if c.success_pct is not None]
+            if ours:
+                x = [n for n, _ in ours]
+                y = [c.success_pct for _, c in ours]
+                lo = [c.success_pct - c.interval_pct[0] for _, c in ours]  # type: ignore[index]
+                hi = [c.interval_pct[1] - c.success_pct for _, c in ours]  # type: ignore[index]
+                ax.errorbar(x, y, yerr=[lo, hi], color=colour, linestyle=style, marker="o",
+                            capsize=3, label=f"{METHOD_LABELS[method]} {setting.upper()}")
+            ax.plot([n for n, _ in pts], [c.paper_pct for _, c in pts], color=colour,
+                    linestyle="none", marker="s", markerfacecolor="none", alpha=0.6)
+    ax.plot([], [], "ks", markerfacecolor="none", label="paper")
+    ax.set(xscale="log", xticks=list(BLOCK_DEMOS), xticklabels=[str(n) for n in BLOCK_DEMOS],
+           xlabel="demonstrations", ylabel="success (%)", ylim=(-3, 103),
+           title="Block insertion: success against demos")
+    ax.legend(fontsize=6, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+@torch.no_grad()
+def _best_map(model: AffordanceModel, r: Rollout, view: int) -> np.ndarray:
+    c = r.choice.candidates
+    assert c is not None
+    depth = torch.as_tensor(c.depths[view:view + 1], dtype=torch.float32)
+    s = torch.sigmoid(model.scores(depth, kernels=model.object(c.grasp_volumes)))[0]
+    return np.where(c.depths[view] > 0, s.amax(0).numpy(), np.nan)
+
+
+def _views(r: Rollout, n: int) -> list[int]:
+    c, p = r.choice.candidates, r.choice.placement
+    first = p.view if p is not None else 0
+    total = len(c.depths)  # type: ignore[union-attr]
+    rest = [v for v in np.linspace(0, total, n, endpoint=False).astype(int) if v != first]
+    return [first, *rest][:n]
+
+
+def affordance_sheet(model: AffordanceModel, task: str, setting: str, episodes: int,
+                     path: Path, n_views: int = 4) -> Path:
+    """Draw ``episodes`` test episodes' affordance maps (module docstring) to ``path``."""
+    task_cfg = GenConfig(task=task, n=1, split="test", setting=setting).task_config()
+    decider, lib = model_decider(model, CandidateConfig.for_task(task)), ObjectLibrary("hull")
+    fig, axes = plt.subplots(episodes, 1 + n_views, figsize=(2.2 * (1 + n_views), 2.0 * episodes),
+                             squeeze=False)
+    for e in range(episodes):
+        r = rollout(decider, task, task_cfg, episode_seed(0, task, "test", e), lib)
+        row = axes[e]
+        row[0].imshow(r.agent_input.captures.rgb[0])
+        row[0].set_title(f"test {e}: {r.reason}", fontsize=7,
+                         color="green" if r.success else "red")
+        c, p = r.choice.candidates, r.choice.placement
+        views = _views(r, n_views) if c is not None and len(c.grasp_volumes) else []
+        if c is not None and not views:
+            row[1].set_title("no grasp candidate: no map", fontsize=7)
+        maps = [_best_map(model, r, v) for v in views]
+        lo, hi = (np.nanmin(maps), np.nanmax(maps)) if maps else (0.0, 1.0)
+        for j, (v, m) in enumerate(zip(views, maps, strict=True)):
+            ax = row[1 + j]
+            ax.imshow(np.where(c.depths[v] > 0, c.depths[v], np.nan), cmap="gray")
+            ax.imshow(m, cmap="jet", alpha=0.55, vmin=lo, vmax=max(hi, lo + 1e-6))
+            ax.set_title(f"view {v}", fontsize=7)
+            if p is not None and v == p.view:
+                ax.plot(*p.uv, "w+", markersize=10, mew=2)
+                for side in ax.spines.values():
+                    side.set(edgecolor="red", linewidth=3, visible=True)
+        for ax in row:
+            ax.set_xticks([])
+            ax.set_yticks([])
+    fig.suptitle(f"Pick2Place affordance maps (best over grasps; blue low, red high, scaled "
+                 f"per episode), {task} {setting} test episodes", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def pick2place_checkpoint(runs: Path, table: str) -> Path | None:
+    """The runs folder's Pick2Place checkpoint for ``table`` with the most demos, if any."""
+    found = sorted((runs / "checkpoints" / table).glob("pick2place*.pt"),
+                   key=lambda p: (len(p.stem), p.stem))
+    return found[-1] if found else None
+
+
+def draw_figures(cells: list[Cell], runs: Path, out: Path, episodes: int = 2) -> list[Path]:
+    """Every figure the runs folder allows (module docstring); the files written."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    files = [success_vs_demos(cells, out / "success_vs_demos.png")]
+    for table, setting in (("block-insertion", "id"), ("shelf", "full")):
+        ckpt = pick2place_checkpoint(Path(runs), table)
+        if ckpt is not None:
+            model, _ = load_affordance(ckpt)
+            files.append(affordance_sheet(model, table, setting, episodes,
+                                          out / f"affordance_{table}.png"))
+    return files

@@ -1,0 +1,255 @@
+"""``p2p-bench run``: one table of the paper, every cell trained and evaluated, resumably.
+
+A *training cell* is (table, method, number of demos, training seed); it makes one
+checkpoint, which is evaluated on each of the table's test settings (block insertion: ID
+and OOD; shelf: fully accessible and limited workspace, the same test scenes with the
+ball constraint on). Each evaluation writes one CSV of per-episode rows
+(:data:`p2p_bench.methods.evaluation.COLUMNS`). The sizes come from a
+:class:`p2p_bench.tables.profiles.Profile`.
+
+The runs folder (``--runs``)::
+
+    run.json                                the profile; a run with another profile refuses
+    data/<task>-<setting>-train/            episode stores (p2p-gen's format), made or reused
+    checkpoints/<table>/<cell>.pt           one per training cell
+    rows/<table>/<method>/<setting>-<cell>.csv   per-episode rows (+ .json: the eval config)
+    rows/<table>/<method>/<column>.skip.json     a cell that could not be computed, and why
+
+Caching: a finished evaluation's CSV appears only when complete (written aside, then
+renamed), and a checkpoint likewise; a rerun skips both, so a killed run resumes at the
+stage it was in. ``hours`` stops starting new stages after that long, so a long profile
+spans several bounded runs. Training data: see :mod:`p2p_bench.tables.profiles`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from p2p_bench.methods import get_method
+from p2p_bench.methods.evaluation import EvalConfig, evaluate
+from p2p_bench.tables.paper import COLUMNS, METHOD_ORDER, PAPER_TABLES
+from p2p_bench.tables.profiles import Profile
+from p2p_data.config import to_dict
+from p2p_data.errors import UserError
+from p2p_data.generation.config import SETTINGS, GenConfig
+from p2p_data.generation.generate import RunOptions, default_workers, generate
+from p2p_data.tasks import get_task
+
+
+@dataclass(frozen=True)
+class TrainCell:
+    """What one checkpoint is trained on (module docstring); ``n_demos`` 0 for the shelf."""
+
+    table: str
+    method: str
+    n_demos: int
+    seed: int
+
+    @property
+    def name(self) -> str:
+        n = f"-n{self.n_demos}" if PAPER_TABLES[self.table].demos else ""
+        return f"{self.method}{n}-s{self.seed}"
+
+    def column(self, setting: str) -> str:
+        column = PAPER_TABLES[self.table].column(setting, self.n_demos)
+        assert column is not None, (self.table, setting, self.n_demos)
+        return column
+
+
+def plan(table: str, profile: Profile, methods: tuple[str, ...], seeds: tuple[int, ...]
+         ) -> list[TrainCell]:
+    """The training cells of ``table``: methods in the paper's order, fewest demos first."""
+    demos = profile.demos if PAPER_TABLES[table].demos else (0,)
+    return [TrainCell(table, m, n, s) for n in demos for m in METHOD_ORDER if m in methods
+            for s in seeds]
+
+
+def rows_path(runs: Path, cell: TrainCell, setting: str) -> Path:
+    return runs / "rows" / cell.table / cell.method / f"{setting}-{cell.name}.csv"
+
+
+def checkpoint_path(runs: Path, cell: TrainCell) -> Path:
+    return runs / "checkpoints" / cell.table / f"{cell.name}.pt"
+
+
+def skip_path(runs: Path, table: str, method: str, column: str) -> Path:
+    return runs / "rows" / table / method / f"{column}.skip.json"
+
+
+def columns_with_rows(runs: Path, table: str, method: str) -> set[str]:
+    """The columns of ``table`` for which ``runs`` holds rows of ``method`` (any seed)."""
+    pattern = re.compile(rf"^(\w+)-{re.escape(method)}(?:-n(\d+))?-s\d+\.csv$")
+    out = set()
+    for path in (runs / "rows" / table / method).glob("*.csv"):
+        m = pattern.match(path.name)
+        if m and m.group(1) in SETTINGS[table]:
+            out.add(TrainCell(table, method, int(m.group(2) or 0), 0).column(m.group(1)))
+    return out
+
+
+def write_skip(runs: Path, table: str, method: str, column: str, reason: str) -> None:
+    """Record why a cell has no rows (read by :mod:`p2p_bench.tables.report`)."""
+    path = skip_path(runs, table, method, column)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"table": table, "method": method, "column": column,
+                                "reason": reason}, indent=2) + "\n")
+
+
+def claim_runs(runs: Path, profile: Profile) -> None:
+    """Create ``runs`` for ``profile``, or check that it was made with the same one."""
+    meta = runs / "run.json"
+    want = {"profile": to_dict(profile)}
+    if meta.exists():
+        had = json.loads(meta.read_text())
+        if had != want:
+            raise UserError(f"{runs} holds runs of profile {had['profile']['name']!r} with "
+                            f"other sizes; mixing them would pool unlike results. Use another "
+                            f"--runs folder")
+        return
+    runs.mkdir(parents=True, exist_ok=True)
+    meta.write_text(json.dumps(want, indent=2) + "\n")
+
+
+def train_store(runs: Path, table: str, profile: Profile, progress: bool) -> Path:
+    """Make (or reuse) the table's training store (:mod:`p2p_bench.tables.profiles`)."""
+    if get_task(table).learns_from_demos:  # one demonstration per episode
+        cfg = GenConfig(task=table, n=max(profile.demos), split="train")
+    else:  # trial and error: the explorer's attempts
+        cfg = GenConfig(task=table, n=profile.shelf_episodes, split="train",
+                        attempts=profile.shelf_attempts)
+    out = runs / "data" / f"{cfg.task}-{cfg.setting}-train"
+    generate(cfg, RunOptions(out, workers=default_workers(), resume=True, progress=progress))
+    return out
+
+
+def train_cell(cell: TrainCell, store: Path, profile: Profile, out: Path,
+               progress: bool) -> None:
+    """Train one cell's checkpoint into ``out`` (written aside, then renamed)."""
+    part = out.with_suffix(".part")
+    part.parent.mkdir(parents=True, exist_ok=True)
+    get_method(cell.method).train(profile.train_request(cell.method, cell.table, str(store),
+                                                        cell.n_demos, cell.seed),
+                                  part, progress)
+    os.replace(part, out)
+
+
+def evaluate_cell(cell: TrainCell, setting: str, ckpt: Path, profile: Profile, out: Path,
+                  progress: bool) -> None:
+    """Evaluate one checkpoint on one setting's test episodes into ``out`` (aside, renamed)."""
+    part = out.with_suffix(".part")
+    cfg = EvalConfig(task=cell.table, setting=setting, episodes=profile.test_episodes,
+                     method=cell.method)
+    evaluate(cfg, ckpt, part, progress)
+    os.replace(part, out)
+
+
+def skip_unplanned(runs: Path, table: str, profile: Profile, methods: tuple[str, ...]) -> None:
+    """Record a reason for every cell of ``table`` this run does not compute and no earlier
+    run has rows for."""
+    for m in METHOD_ORDER:
+        done = columns_with_rows(runs, table, m)
+        for col in COLUMNS[table]:
+            if col in done:  # and a reason an earlier run left is stale
+                skip_path(runs, table, m, col).unlink(missing_ok=True)
+                continue
+            n = PAPER_TABLES[table].demos_of(col)
+            if m not in methods:
+                write_skip(runs, table, m, col, f"not run: --methods left {m} out")
+            elif PAPER_TABLES[table].demos and n not in profile.demos:
+                write_skip(runs, table, m, col, f"not run: profile {profile.name} trains on "
+                           f"{', '.join(map(str, profile.demos))} demos only")
+
+
+@dataclass
+class Progress:
+    """Stage counter with elapsed time and an ETA from the stages done so far."""
+
+    total: int
+    say: Callable[[str], None]
+    start: float = 0.0
+    done: int = 0
+    worked: int = 0
+
+    def stage(self, what: str) -> None:
+        self.done += 1
+        spent = time.perf_counter() - self.start
+        eta = (f", ETA {_hms(spent / self.worked * (self.total - self.done + 1))}"
+               if self.worked else "")
+        self.say(f"[{self.done}/{self.total}] {what} (elapsed {_hms(spent)}{eta})")
+
+
+def _say(line: str) -> None:
+    print(line, flush=True)  # flushed: a run's log is followed while it runs
+
+
+def _hms(s: float) -> str:
+    s = int(s)
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
+
+
+def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...] = METHOD_ORDER,
+              seeds: tuple[int, ...] | None = None, hours: float | None = None,
+              progress: bool = True, say: Callable[[str], None] = _say) -> dict[str, int]:
+    """Every cell of ``table`` (module docstring); counts of stages run, cached, skipped and
+    left for a later run."""
+    if table not in COLUMNS:
+        raise UserError(f"table must be one of {', '.join(COLUMNS)}, got {table!r}")
+    bad = [m for m in methods if m not in METHOD_ORDER]
+    if bad or not methods:
+        raise UserError(f"methods must be among {', '.join(METHOD_ORDER)}, got {list(methods)}")
+    demos = PAPER_TABLES[table].demos
+    if demos and not set(profile.demos) <= set(demos):
+        raise UserError(f"{table}'s table has {', '.join(map(str, demos))} demos; profile "
+                        f"asks {profile.demos}")
+    runs, seeds = Path(runs), tuple(seeds if seeds is not None else profile.seeds)
+    claim_runs(runs, profile)
+    skip_unplanned(runs, table, profile, methods)
+    settings = SETTINGS[table]
+    cells = plan(table, profile, methods, seeds)
+    todo = [c for c in cells if not all(rows_path(runs, c, s).exists() for s in settings)]
+    counts = {"run": 0, "cached": sum(len(settings) for c in cells if c not in todo),
+              "skipped": 0, "left": 0}
+    if not todo:
+        return counts
+    store = train_store(runs, table, profile, progress)
+    bar = Progress(total=sum((not checkpoint_path(runs, c).exists())
+                             + sum(not rows_path(runs, c, s).exists() for s in settings)
+                             for c in todo), say=say, start=time.perf_counter())
+    def over() -> bool:
+        return hours is not None and time.perf_counter() - bar.start > 3600 * hours
+
+    for cell in todo:
+        ckpt, outs = checkpoint_path(runs, cell), [rows_path(runs, cell, s) for s in settings]
+        if not ckpt.exists():
+            if over():
+                counts["left"] += sum(not o.exists() for o in outs)
+                continue
+            bar.stage(f"train {cell.name} on {table}")
+            try:
+                train_cell(cell, store, profile, ckpt, progress)
+            except UserError as exc:
+                for s in settings:
+                    write_skip(runs, table, cell.method, cell.column(s), f"training failed: {exc}")
+                counts["skipped"] += len(settings)
+                continue
+            bar.worked += 1
+        for s, out in zip(settings, outs, strict=True):
+            if out.exists():
+                counts["cached"] += 1
+            elif over():
+                counts["left"] += 1
+            else:
+                bar.stage(f"evaluate {cell.name} on {table} {s}, {profile.test_episodes} "
+                          f"episodes")
+                evaluate_cell(cell, s, ckpt, profile, out, progress)
+                # an earlier run's reason for this cell's emptiness no longer holds
+                skip_path(runs, table, cell.method, cell.column(s)).unlink(missing_ok=True)
+                bar.worked += 1
+                counts["run"] += 1
+    return counts

@@ -1,0 +1,88 @@
+"""Sizes of a ``p2p-bench run``: how much data, training and testing each table cell gets.
+
+Three profiles (:data:`PROFILES`):
+
+* ``smoke``: every stage end to end at toy sizes (1 demo, a few optimiser steps, one test
+  episode per setting): each table in a few minutes on 2 cores, for CI. Its numbers mean
+  nothing.
+* ``cpu``: the full protocol (1, 10 and 100 demos; ID and OOD tests; shelf trial and error
+  in both settings) at sizes a 2-core machine finishes cell by cell: 20 test episodes per
+  setting, one training seed. Run it in pieces with ``--hours``; finished cells are kept.
+* ``paper``: the paper's counts as far as it states them (1/10/100 demos) with Ravens'
+  evaluation size (100 test episodes per setting) and longer training; a GPU recommended.
+
+Block-insertion demonstrations come from one train-split ID store of ``max(demos)``
+episodes; a cell with N demos trains on its first N. The shelf's stored attempts come from a
+train-split store of ``shelf_episodes`` scenes with ``shelf_attempts`` explorer attempts
+each (sparse reward); Pick2Place also does ``shelf_online`` episodes of epsilon-greedy trial
+and error. Every method's test episodes are the first ``test_episodes`` of the test split
+(seeds never shared with training).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from p2p_bench.methods import TrainRequest, get_method
+from p2p_data.config import require
+from p2p_data.tasks import get_task
+
+
+@dataclass(frozen=True)
+class Profile:
+    """One profile's sizes (module docstring); steps are optimiser steps on stored data."""
+
+    name: str
+    demos: tuple[int, ...] = (1, 10, 100)
+    test_episodes: int = 20
+    seeds: tuple[int, ...] = (0,)
+    pick2place_steps: int = 1500
+    pick2place_batch: int = 4
+    gt_state_steps: int = 4000
+    transporter_steps: int = 2000
+    transporter_augment: bool = True
+    shelf_episodes: int = 20
+    shelf_attempts: int = 8
+    shelf_online: int = 40
+    shelf_updates: int = 10
+    epsilon: float = 0.3
+
+    def __post_init__(self) -> None:
+        require(bool(self.demos) and all(n >= 1 for n in self.demos),
+                f"demos must be counts >= 1, got {self.demos}")
+        require(self.test_episodes >= 1, f"test_episodes must be >= 1, got "
+                f"{self.test_episodes}")
+        require(bool(self.seeds) and all(s >= 0 for s in self.seeds),
+                f"seeds must be >= 0, got {self.seeds}")
+        require(min(self.pick2place_steps, self.pick2place_batch, self.gt_state_steps,
+                    self.transporter_steps, self.shelf_episodes, self.shelf_attempts) >= 1,
+                "steps, batch, shelf episodes and attempts must be >= 1")
+        require(self.shelf_online >= 0 and self.shelf_updates >= 0,
+                "shelf_online and shelf_updates must be >= 0")
+        require(0.0 <= self.epsilon <= 1.0, f"epsilon must be in [0, 1], got {self.epsilon}")
+
+    def train_request(self, method: str, task: str, store: str, n_demos: int, seed: int
+                      ) -> TrainRequest:
+        """What a training cell of ``method`` trains on: a demos task's first ``n_demos``
+        episodes, or every stored attempt (and, for a method that learns online,
+        ``shelf_online`` episodes of trial and error)."""
+        demos = get_task(task).learns_from_demos
+        steps = {"pick2place": self.pick2place_steps, "gt-state": self.gt_state_steps,
+                 "transporter": self.transporter_steps}[method]
+        online = self.shelf_online if get_method(method).learns_online and not demos else 0
+        return TrainRequest(task=task, data=(store,), episodes=n_demos if demos else -1,
+                            seed=seed, steps=steps, batch=self.pick2place_batch,
+                            augment=self.transporter_augment, online_episodes=online,
+                            epsilon=self.epsilon, updates_per_episode=self.shelf_updates)
+
+
+PROFILES = {
+    "smoke": Profile("smoke", demos=(1,), test_episodes=1, pick2place_steps=2,
+                     pick2place_batch=1, gt_state_steps=20, transporter_steps=2,
+                     transporter_augment=False, shelf_episodes=1, shelf_attempts=3,
+                     shelf_online=1, shelf_updates=1),
+    "cpu": Profile("cpu"),
+    "paper": Profile("paper", test_episodes=100, pick2place_steps=4000,
+                     gt_state_steps=20000, transporter_steps=20000, shelf_episodes=100,
+                     shelf_online=400),
+}

@@ -1,0 +1,218 @@
+"""``p2p-bench report``: the paper's two tables from a runs directory's per-episode rows.
+
+Input: every CSV of per-episode rows (:data:`p2p_bench.methods.evaluation.COLUMNS`) under
+``RUNS/rows/``, and every ``*.skip.json`` there (a cell the harness could not compute, with
+its reason). Rows outside the paper's cells (``oracle``; 5 demos) are counted and left out.
+
+A cell is (table, method, column). Block insertion's column is the test setting and the
+number of demonstrations (``ID_10``); the shelf's is its setting (``fully_accessible``).
+A cell pools every test episode of every training seed: success % is successes / episodes,
+its 95% Wilson interval is on the pooled counts, and the paper's value and the difference
+(ours - paper, percentage points) sit beside it. A cell without rows is empty, and
+``note`` says why: the harness's reason where it recorded one, otherwise that no rows exist.
+
+Outputs (in ``--out``): ``table1_block_insertion.csv`` and ``table2_shelf.csv`` (rows: the
+three methods; columns as the paper's; success %, one decimal, empty where not computed) and
+``results_long.csv`` (one row per cell, :data:`LONG_COLUMNS`).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from p2p_bench.methods.evaluation import COLUMNS as ROW_COLUMNS
+from p2p_bench.methods.evaluation import wilson
+from p2p_bench.tables.paper import (
+    COLUMNS,
+    METHOD_LABELS,
+    METHOD_ORDER,
+    PAPER,
+    PAPER_TABLES,
+    TABLE_FILES,
+    TABLES,
+)
+from p2p_data.errors import UserError
+
+LONG_COLUMNS = ("table", "method", "column", "success_pct", "ci_low_pct", "ci_high_pct",
+                "successes", "episodes", "train_seeds", "n_demos", "paper_pct", "diff_pct",
+                "note")
+ROWS_DIR = "rows"
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One table cell's pooled result; ``episodes == 0`` when nothing was computed."""
+
+    table: str
+    method: str
+    column: str
+    successes: int
+    episodes: int
+    train_seeds: tuple[str, ...]
+    n_demos: tuple[str, ...]
+    note: str
+
+    @property
+    def success_pct(self) -> float | None:
+        return None if self.episodes == 0 else round(100 * self.successes / self.episodes, 1)
+
+    @property
+    def interval_pct(self) -> tuple[float, float] | None:
+        if self.episodes == 0:
+            return None
+        lo, hi = wilson(self.successes, self.episodes)
+        return round(100 * lo, 1), round(100 * hi, 1)
+
+    @property
+    def paper_pct(self) -> float:
+        return float(PAPER[self.table][self.method][self.column])
+
+
+def column_of(row: dict[str, str]) -> str | None:
+    """The table column a result row belongs to (module docstring); None for a row outside
+    the paper's tables (another method, setting or number of demos)."""
+    table = PAPER_TABLES.get(row["table"])
+    if row["method"] not in METHOD_ORDER or table is None:
+        return None
+    n = int(row["n_demos"]) if row["n_demos"].isdigit() else -1
+    return table.column(row["setting"], n)
+
+
+def left_out(rows: list[dict[str, str]]) -> dict[str, int]:
+    """Rows outside the paper's cells, counted by method, table, setting and demos."""
+    out: dict[str, int] = {}
+    for r in rows:
+        if column_of(r) is None:
+            k = f"{r['method']} {r['table']} {r['setting']} ({r['n_demos'] or '-'} demos)"
+            out[k] = out.get(k, 0) + 1
+    return out
+
+
+def read_rows(runs: Path) -> tuple[list[dict[str, str]], dict[tuple[str, str, str], str]]:
+    """Every result row under ``runs/rows`` and every recorded skip reason by cell."""
+    root = Path(runs) / ROWS_DIR
+    if not root.is_dir():
+        raise UserError(f"{runs} holds no {ROWS_DIR}/ folder of result rows; give the --runs "
+                        f"folder of p2p-bench run")
+    rows, seen = [], {}
+    for path in sorted(root.rglob("*.csv")):
+        with open(path, newline="") as f:
+            reader = csv.DictReader(f)
+            if tuple(reader.fieldnames or ()) != ROW_COLUMNS:
+                raise UserError(f"{path} is not a file of result rows: its header is "
+                                f"{reader.fieldnames}, expected {list(ROW_COLUMNS)}")
+            for row in reader:
+                key = tuple(row[k] for k in ("method", "table", "setting", "n_demos",
+                                              "train_seed", "episode_seed"))
+                if key in seen:
+                    raise UserError(f"episode {row['episode_seed']} of {row['method']} "
+                                    f"({row['setting']}, {row['n_demos']} demos, seed "
+                                    f"{row['train_seed']}) is in both {seen[key]} and {path}; "
+                                    f"remove one")
+                seen[key] = path
+                rows.append(row)
+    skips = {}
+    for path in sorted(root.rglob("*.skip.json")):
+        s = json.loads(path.read_text())
+        skips[(s["table"], s["method"], s["column"])] = s["reason"]
+    return rows, skips
+
+
+def cells(rows: list[dict[str, str]], skips: dict[tuple[str, str, str], str]) -> list[Cell]:
+    """Every cell of both tables, in the paper's order, pooled from ``rows``."""
+    groups: dict[tuple[str, str, str], list[dict[str, str]]] = {}
+    for row in rows:
+        col = column_of(row)
+        if col is not None:
+            groups.setdefault((row["table"], row["method"], col), []).append(row)
+    out = []
+    for table in TABLES:
+        for method in METHOD_ORDER:
+            for column in COLUMNS[table]:
+                g = groups.get((table, method, column), [])
+                note = "" if g else skips.get((table, method, column),
+                                              "no result rows for this cell in the runs folder")
+                out.append(Cell(table, method, column, sum(int(r["success"]) for r in g),
+                                len(g), tuple(sorted({r["train_seed"] for r in g})),
+                                tuple(sorted({r["n_demos"] for r in g})), note))
+    return out
+
+
+def _fmt(x: float | None) -> str:
+    return "" if x is None else f"{x:.1f}"
+
+
+def long_row(c: Cell) -> dict[str, Any]:
+    ci, pct = c.interval_pct, c.success_pct
+    return {"table": c.table, "method": c.method, "column": c.column,
+            "success_pct": _fmt(pct), "ci_low_pct": _fmt(ci and ci[0]),
+            "ci_high_pct": _fmt(ci and ci[1]), "successes": c.successes,
+            "episodes": c.episodes, "train_seeds": ";".join(c.train_seeds),
+            "n_demos": ";".join(c.n_demos), "paper_pct": _fmt(c.paper_pct),
+            "diff_pct": "" if pct is None else _fmt(round(pct - c.paper_pct, 1)),
+            "note": c.note}
+
+
+def write_tables(all_cells: list[Cell], out: Path) -> list[Path]:
+    """The two tables and the long CSV (module docstring); returns the files written."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for table in TABLES:
+        path = out / TABLE_FILES[table]
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["method", *COLUMNS[table]])
+            for method in METHOD_ORDER:
+                by_col = {c.column: c for c in all_cells
+                          if c.table == table and c.method == method}
+                w.writerow([METHOD_LABELS[method],
+                            *(_fmt(by_col[col].success_pct) for col in COLUMNS[table])])
+        written.append(path)
+    path = out / "results_long.csv"
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=LONG_COLUMNS)
+        w.writeheader()
+        w.writerows(long_row(c) for c in all_cells)
+    return [*written, path]
+
+
+def markdown(all_cells: list[Cell]) -> str:
+    """Both tables as markdown: ours [95% interval] (paper), empty cells footnoted."""
+    parts, notes = [], []
+    for table in TABLES:
+        cols = COLUMNS[table]
+        lines = [f"**{TABLE_FILES[table]}**: success % [95% Wilson] (paper)", "",
+                 "| method | " + " | ".join(cols) + " |",
+                 "|---|" + "---|" * len(cols)]
+        for method in METHOD_ORDER:
+            by_col = {c.column: c for c in all_cells if c.table == table and c.method == method}
+            cells_md = []
+            for col in cols:
+                c = by_col[col]
+                if c.success_pct is None:
+                    if c.note not in notes:
+                        notes.append(c.note)
+                    cells_md.append(f"n/a[{notes.index(c.note) + 1}] ({c.paper_pct:.0f})")
+                else:
+                    lo, hi = c.interval_pct  # type: ignore[misc]
+                    cells_md.append(f"{c.success_pct:.1f} [{lo:.1f}-{hi:.1f}] "
+                                    f"({c.paper_pct:.0f})")
+            lines.append(f"| {METHOD_LABELS[method]} | " + " | ".join(cells_md) + " |")
+        parts.append("\n".join(lines))
+    text = "\n\n".join(parts)
+    if notes:
+        text += "\n\n" + "\n".join(f"[{i + 1}] {n}" for i, n in enumerate(notes))
+    return text
+
+
+def report(runs: Path, out: Path) -> tuple[list[Cell], list[Path], dict[str, int]]:
+    """Read ``runs``, write the tables to ``out``; returns the cells, the files written and
+    the rows left out (:func:`left_out`)."""
+    rows, skips = read_rows(runs)
+    all_cells = cells(rows, skips)
+    return all_cells, write_tables(all_cells, out), left_out(rows)

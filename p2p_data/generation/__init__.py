@@ -1,0 +1,6 @@
+"""Dataset generation: a config, its episodes, and the runs that write them to a store.
+
+``config`` (:class:`GenConfig`: a dataset's identity; its layout and store attributes),
+``episode`` (one episode from its config and index alone), ``generate`` (parallel,
+resumable, crash-safe runs) and ``cluster`` (the same on a Dask cluster).
+"""

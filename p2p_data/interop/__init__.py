@@ -1,0 +1,1 @@
+"""Formats other tools read: captures as nerfstudio / instant-ngp ``transforms.json``."""

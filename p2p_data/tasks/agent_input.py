@@ -1,0 +1,121 @@
+"""What an agent is given for one episode, from a live task scene or from a stored episode.
+
+:class:`AgentInput` holds what a policy may look at: the 24 captures, the object view (depth,
+mask, camera), the task's known geometry (the height the object stands on; the point its
+placement views look at) and, kept apart as ``truth``, ground truth that only oracles and
+label makers may use (the object's mesh and initial pose, the goal pose of block insertion).
+
+The two sources give the same values for the same episode: :func:`from_scene` renders a
+built scene (:func:`p2p_data.tasks.observe`), :func:`from_store` decodes the arrays a
+generated dataset stored for it (depth to 0.25 mm, :mod:`p2p_data.store.schema`).
+
+The task's known geometry comes from its :class:`p2p_data.tasks.base.Task`: ``support_z``
+and ``view_target`` (block insertion: the centre of the fixture's sampling range, a task
+constant, not the episode's fixture; shelf placing: the target region's centre, the
+region being the task's instruction).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import trimesh
+
+from p2p_data.assets.object_library import ObjectLibrary
+from p2p_data.camera import Camera, Intrinsics
+from p2p_data.geometry import pose_to_matrix
+from p2p_data.sim.captures import CaptureSet
+from p2p_data.store.episodes import Store, committed_episodes, read_arrays
+from p2p_data.store.schema import BODY_KINDS, decode_depth
+from p2p_data.tasks import Scene, get_task, observe
+
+
+@dataclass(frozen=True, eq=False)
+class Truth:
+    """Ground truth: the object's mesh (world frame, initial pose), its initial pose (4, 4),
+    the block task's goal pose of the object (4, 4) or None, and every body's initial pose
+    ``body_poses`` (N, 4, 4) with its ``body_kinds`` (N,) (:data:`p2p_data.store.schema.BODY_KINDS`
+    names), in body-id order."""
+
+    mesh_world: trimesh.Trimesh
+    T_world_object0: np.ndarray
+    T_world_goal: np.ndarray | None
+    body_poses: np.ndarray
+    body_kinds: tuple[str, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class AgentInput:
+    """One episode as an agent sees it (module docstring)."""
+
+    task: str
+    seed: int
+    captures: CaptureSet
+    object_depth: np.ndarray
+    """(H, W) float32 metric z-depth (m) of the object view, 0 = no surface."""
+    object_mask: np.ndarray
+    """(H, W) bool: the object's pixels in the object view."""
+    object_camera: Camera
+    support_z: float
+    """Height (m) of the surface the object stands on."""
+    view_target: np.ndarray
+    """(3,) point (m) the placement views look at."""
+    truth: Truth
+
+
+def from_scene(scene: Scene, task: str) -> AgentInput:
+    """Render a built scene's captures and object view (its initial state)."""
+    spec = get_task(task)
+    obs = observe(scene)
+    env = scene.env
+    T0 = env.pose(scene.target)
+    target = scene.target_arrays()
+    ov = obs.object_view
+    records = sorted(obs.bodies, key=lambda b: b.body)
+    poses = np.stack([pose_to_matrix(b.position, b.quat_xyzw) for b in records])
+    truth = Truth(scene.object_mesh.copy().apply_transform(T0), T0,
+                  target.get("target/T_world_goal"), poses, tuple(b.kind for b in records))
+    return AgentInput(task, scene.seed, obs.captures, ov.depth, ov.mask, ov.camera,
+                      spec.support_z, spec.view_target(target), truth)
+
+
+def _stored_captures(store: Store, a: dict[str, np.ndarray]) -> CaptureSet:
+    cap = store.attrs["task_config"]["capture"]
+    intr = Intrinsics.from_fov(cap["width"], cap["height"], cap["fov_y_deg"])
+    return CaptureSet(a["captures/rgb"], decode_depth(a["captures/depth"]),
+                      a["captures/seg"].astype(np.int32), intr, a["captures/T_world_cam"],
+                      float(cap["near"]), float(cap["far"]), store.attrs["renderer"])
+
+
+def _stored_truth(store: Store, a: dict[str, np.ndarray], meta: dict[str, Any],
+                  library: ObjectLibrary) -> Truth:
+    target = int(a["episode/target_body"])
+    slot = int(np.flatnonzero(a["bodies/body_id"] == target)[0])
+    T0 = a["bodies/T_world_body"][slot]
+    used = np.flatnonzero(a["bodies/body_id"] >= 0)
+    used = used[np.argsort(a["bodies/body_id"][used], kind="stable")]
+    poses = a["bodies/T_world_body"][used]
+    kinds = tuple(BODY_KINDS[int(k)] for k in a["bodies/kind"][used])
+    mesh = get_task(store.attrs["task"]).stored_object_mesh(meta["task_state"], library)
+    return Truth(mesh.copy().apply_transform(T0), T0, a.get("target/T_world_goal"), poses,
+                 kinds)
+
+
+def from_store(store: Store, index: int, library: ObjectLibrary | None = None) -> AgentInput:
+    """Committed episode ``index`` of ``store`` (``library``: shelf objects, memoised)."""
+    entry = committed_episodes(store).get(index)
+    if entry is None:
+        raise KeyError(f"episode {index} is not committed in {store.path}")
+    a = read_arrays(store, index)
+    task = store.attrs["task"]
+    spec = get_task(task)
+    ov = store.attrs["task_config"]["object_view"]
+    intr = Intrinsics.from_fov(ov["width"], ov["height"], ov["fov_y_deg"])
+    target = {k: v for k, v in a.items() if k.startswith("target/")}
+    truth = _stored_truth(store, a, entry["meta"], library or ObjectLibrary("hull"))
+    return AgentInput(task, int(a["episode/seed"]), _stored_captures(store, a),
+                      decode_depth(a["object_view/depth"]), a["object_view/mask"].astype(bool),
+                      Camera(intr, a["object_view/T_world_cam"]), spec.support_z,
+                      spec.view_target(target), truth)

@@ -1,0 +1,155 @@
+"""The task interface: what every task offers the generator, the agents and the benchmarks.
+
+A :class:`Task` is a stateless description, one instance per task, found by name in the
+registry (:data:`p2p_data.tasks.TASKS`, as Ravens' ``tasks.names``). It turns a setting into
+a task config, builds a scene from a config and a seed (a pure function of both), says what
+its stored ``target/*`` arrays are, stores the attempts an episode keeps (a demonstration,
+or exploration), and gives the geometry an agent may know (the height the object stands on,
+the point placement views look at, the insertion-direction prior, the top-down workspace).
+Callers dispatch through it; adding a task is one module and one registry line.
+
+A scene (each task's own class) has ``env``, ``config``, ``seed``, ``target`` (body id),
+``records``, ``saved`` (in-memory initial state), ``snapshot`` (a rebuildable world),
+``gripper``, ``workspace``, ``capture_centre`` (the point the captures look at, m),
+``object_mesh`` (the object to place in its own frame), ``task_state()``,
+``target_arrays()`` (its ``target/*`` arrays) and ``evaluate(execution, env)``.
+:func:`observe` renders its captures, object view and ground truth from the saved initial
+state, and :func:`run_attempt` executes one attempt in a fresh world rebuilt from the scene's
+snapshot, so any number of attempts can be tried on one scene and each result is the same
+whatever ran before it.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import trimesh
+
+from p2p_data.assets.object_library import ObjectLibrary
+from p2p_data.geometry import OrientedBox
+from p2p_data.sim.attempt import Attempt, Outcome, execute
+from p2p_data.sim.captures import CaptureConfig, CaptureSet, capture
+from p2p_data.sim.gripper import Gripper
+from p2p_data.sim.object_view import ObjectView, object_view
+from p2p_data.sim.state import BodyRecord
+from p2p_data.sim.world import SimConfig, SimEnv
+from p2p_data.store.schema import ArraySpec
+
+
+@dataclass(frozen=True)
+class DirectionCone:
+    """A task's prior on insertion directions: ``n`` unit vectors within ``half_angle_deg``
+    of ``axis`` (world), with world z at most ``max_z`` when given."""
+
+    axis: tuple[float, float, float]
+    half_angle_deg: float
+    n: int
+    max_z: float | None = None
+
+
+@dataclass(frozen=True)
+class TopDownBounds:
+    """The task's workspace seen from above (m, world): x, y and z ranges and the cell size
+    of a top-down heightmap over it (Ravens' ``bounds`` and ``pix_size``)."""
+
+    x_range: tuple[float, float]
+    y_range: tuple[float, float]
+    z_range: tuple[float, float]
+    cell: float
+
+
+@dataclass(frozen=True, eq=False)
+class Observation:
+    """What an agent may see (captures, object view) and the ground truth beside it."""
+
+    captures: CaptureSet
+    object_view: ObjectView
+    bodies: list[BodyRecord]
+    task_state: dict[str, Any]
+
+
+class Task(ABC):
+    """One task (module docstring). Subclasses set the class attributes and implement the
+    abstract methods."""
+
+    name: str
+    """Registry key, kebab-case (``shelf``, ``block-insertion``)."""
+    config_type: type
+    """The task's config dataclass."""
+    settings: tuple[str, ...]
+    """The task's settings; the first is the default."""
+    default_attempts: int
+    """Attempts an episode stores unless told otherwise."""
+    max_attempts: int
+    """The most attempts an episode may store."""
+    learns_from_demos: bool
+    """True: a stored attempt is a demonstration (behaviour cloning); False: attempts with
+    a sparse reward (trial and error)."""
+    directions: DirectionCone
+    top_down: TopDownBounds
+    target_label: str
+    """What the task's target box is called in pictures."""
+    support_z: float
+    """Height (m) of the surface the object to place stands on."""
+
+    @abstractmethod
+    def capture(self) -> CaptureConfig:
+        """The task's capture rig at its default view count and resolution."""
+
+    @abstractmethod
+    def config(self, setting: str, capture: CaptureConfig, sim: SimConfig) -> Any:
+        """The task config of ``setting``, with this capture rig and simulator."""
+
+    @abstractmethod
+    def build_scene(self, env: SimEnv, config: Any, seed: int,
+                    library: ObjectLibrary | None = None) -> Any:
+        """Build the task's scene for ``seed`` in the empty ``env``."""
+
+    @abstractmethod
+    def library(self, config: Any) -> ObjectLibrary | None:
+        """The object library a generator keeps across episodes (None: none is needed)."""
+
+    @abstractmethod
+    def target_specs(self) -> list[ArraySpec]:
+        """The task's ``target/*`` arrays in the store (one episode's shapes)."""
+
+    @abstractmethod
+    def stored_attempts(self, scene: Any, n: int, rng: np.random.Generator
+                        ) -> list[tuple[Attempt, Outcome]]:
+        """The attempts an episode stores (``n`` >= 1 slots), each run on the scene."""
+
+    @abstractmethod
+    def view_target(self, target: dict[str, np.ndarray]) -> np.ndarray:
+        """(3,) point (m) placement views look at, from the episode's ``target/*`` arrays."""
+
+    @abstractmethod
+    def target_box(self, arrays: dict[str, np.ndarray]) -> OrientedBox:
+        """The target as an oriented box (m, world), from a stored episode's arrays."""
+
+    @abstractmethod
+    def stored_object_mesh(self, task_state: dict[str, Any], library: ObjectLibrary
+                           ) -> trimesh.Trimesh:
+        """The same mesh from a stored episode's task state."""
+
+
+def observe(scene: Any) -> Observation:
+    """Captures, object view and ground truth of the scene's initial state."""
+    env = scene.env
+    env.client.restoreState(scene.saved)
+    cap = capture(env, scene.capture_centre, scene.config.capture)
+    view = object_view(env, scene.target, env.pose(scene.target)[:3, 3],
+                       scene.config.object_view)
+    return Observation(cap, view, list(scene.records), scene.task_state())
+
+
+def run_attempt(scene: Any, attempt: Attempt) -> Outcome:
+    """Execute ``attempt`` on the scene's initial state, in a world rebuilt from its snapshot
+    (never in ``scene.env``, whose contact bookkeeping remembers earlier attempts)."""
+    with SimEnv.from_snapshot(scene.snapshot) as env:
+        gripper = Gripper(env, scene.gripper.config, bodies=scene.gripper.bodies)
+        ex = execute(env, gripper, scene.target, attempt, scene.config.attempt,
+                     scene.workspace)
+        return scene.evaluate(ex, env)

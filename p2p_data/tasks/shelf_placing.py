@@ -1,0 +1,80 @@
+"""Task ``shelf`` behind the task interface: settings, stored arrays, exploration, geometry.
+
+The scenes, their randomizations and success conditions are in
+:mod:`p2p_data.tasks.shelf_scene`; stored attempts come from random exploration
+(:mod:`p2p_data.tasks.explorer`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+from p2p_data.assets.object_library import ObjectLibrary
+from p2p_data.geometry import OrientedBox
+from p2p_data.sim.attempt import Attempt, Outcome
+from p2p_data.sim.captures import CaptureConfig
+from p2p_data.sim.world import SimConfig, SimEnv
+from p2p_data.store.schema import ArraySpec
+from p2p_data.tasks.base import DirectionCone, Task, TopDownBounds
+from p2p_data.tasks.explorer import explore
+from p2p_data.tasks.shelf_scene import (
+    SHELF_CAPTURE,
+    TABLE_TOP,
+    ShelfScene,
+    ShelfTaskConfig,
+    build_shelf_scene,
+)
+
+
+class ShelfPlacing(Task):
+    """The ``shelf`` task: fully accessible (``full``) or the limited workspace ball
+    (``limited``; the same scenes, attempts constrained); trial and error."""
+
+    name = "shelf"
+    config_type = ShelfTaskConfig
+    settings = ("full", "limited")
+    default_attempts = 0
+    max_attempts = 64
+    learns_from_demos = False
+    directions = DirectionCone((0.0, 1.0, 0.0), 40.0, 16, 0.0)
+    top_down = TopDownBounds((-0.5, 0.7), (-0.8, 0.45), (0.0, 1.2), 0.00625)
+    """The widest shelf and the side table, floor to above the roof."""
+    target_label = "target region"
+    support_z = float(TABLE_TOP)
+
+    def capture(self) -> CaptureConfig:
+        return SHELF_CAPTURE
+
+    def config(self, setting: str, capture: CaptureConfig, sim: SimConfig) -> ShelfTaskConfig:
+        return ShelfTaskConfig(limited_workspace=setting == "limited", capture=capture, sim=sim)
+
+    def build_scene(self, env: SimEnv, config: ShelfTaskConfig, seed: int,
+                    library: ObjectLibrary | None = None) -> ShelfScene:
+        return build_shelf_scene(env, config, seed, library)
+
+    def library(self, config: ShelfTaskConfig) -> ObjectLibrary:
+        return ObjectLibrary(config.collision)
+
+    def target_specs(self) -> list[ArraySpec]:
+        return [ArraySpec("target/T_world_region", (4, 4), "float64", "m",
+                          "pose of the target region (an oriented box in the shelf's level)"),
+                ArraySpec("target/region_half_extents", (3,), "float64", "m",
+                          "half size of the target region along its own axes")]
+
+    def stored_attempts(self, scene: ShelfScene, n: int, rng: np.random.Generator
+                        ) -> list[tuple[Attempt, Outcome]]:
+        """Up to ``n`` random attempts (:func:`p2p_data.tasks.explorer.explore`)."""
+        return explore(scene, rng, n)
+
+    def view_target(self, target: dict[str, np.ndarray]) -> np.ndarray:
+        """The target region's centre (the region is the task's instruction)."""
+        return np.asarray(target["target/T_world_region"][:3, 3], dtype=float)
+
+    def target_box(self, arrays: dict[str, np.ndarray]) -> OrientedBox:
+        return OrientedBox(arrays["target/T_world_region"],
+                           arrays["target/region_half_extents"])
+
+    def stored_object_mesh(self, task_state: dict, library: ObjectLibrary) -> trimesh.Trimesh:
+        set_name, name = task_state["target_object"].split("/", 1)
+        return library.get(set_name, name).mesh

@@ -1,0 +1,228 @@
+"""Antipodal grasps for the parallel-jaw gripper, sampled on a reconstructed shell.
+
+Input: a :class:`p2p_models.object.shell.Shell` (the object seen from one camera) and the height of
+the support it stands on. Output: up to K diverse grasps ``T_world_G`` (gripper frame of
+:mod:`p2p_data.sim.gripper`), best first, with their scores.
+
+1. **Points and normals**: the shell's entry, exit and border-wall points (world frame);
+   normals by open3d (20 neighbours), turned outward: a normal whose tip (3 mm out) falls
+   inside the shell is flipped.
+2. **Contact pairs**: a random contact ``p1`` (any shell point) with outward normal
+   ``n1``; along ``-n1`` the nearest point ``p2`` within 3 mm of that line, 5 mm to
+   ``MAX_OPENING - 2 * min_clearance`` away, whose normal faces along the line. The pair is
+   antipodal when both normals lie within ``cone_scale * atan(friction)`` of the closing
+   axis ``y = (p2 - p1) / |p2 - p1|``.
+3. **Poses**: ``rotations`` approach directions ``z`` about ``y`` (evenly spaced), ``x = y x z``,
+   the TCP at the contacts' midpoint (pads centred 10 mm behind the fingertips), or 6 mm
+   further out along ``-z`` when that is what clears the support.
+4. **Collision checks**, with the jaws opened to the width plus ``2 * clearance`` (at most
+   ``MAX_OPENING``): neither finger nor the palm, nor the space they sweep over the last
+   ``approach`` m of the approach, meets the convex hull of the shell points grown by
+   ``hull_margin`` (the tasks simulate objects by their convex hulls, so a finger reaching
+   into a concavity, a mug's handle, would hit there); every corner of the fingers and palm at least
+   ``table_clearance`` above the support, at the grasp and at the start of the approach.
+5. **Score** in [0, 1]: ``0.5 * antipodality`` (mean cosine of the normals to the closing
+   axis) ``+ 0.3 * centring`` (1 at the shell's centroid, 0 at 5 cm off it, so gravity
+   twists the grasp little) ``+ 0.2 * downness`` (how far ``z`` points down; top grasps
+   keep the palm off the support).
+6. **Diversity**: greedily, best first, a grasp is kept when it differs from every kept one
+   by at least ``min_distance`` m or ``min_angle_deg`` in orientation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import ConvexHull
+
+from p2p_data.config import require
+from p2p_data.geometry import invert_transform, make_transform, rotation_angle, transform_points
+from p2p_data.sim.gripper import FINGER_HALF, FINGER_Z, MAX_OPENING, PALM_HALF, PALM_Z
+from p2p_models.object.shell import Shell, border_points
+
+
+@dataclass(frozen=True)
+class GraspConfig:
+    """Sampling, checking and selection settings (m, degrees)."""
+
+    samples: int = 400
+    rotations: int = 12
+    friction: float = 0.6
+    cone_scale: float = 0.8
+    clearance: float = 0.008
+    """Jaw opening beyond the contacts' width, per side, when it fits in ``MAX_OPENING``."""
+    min_clearance: float = 0.002
+    """The least opening beyond the width, per side: wider contacts are not grasped."""
+    approach: float = 0.10
+    hull_margin: float = 0.002
+    """Growth (m) of the shell's convex hull that fingers and palm must stay out of."""
+    table_clearance: float = 0.003
+    k: int = 32
+    min_distance: float = 0.01
+    min_angle_deg: float = 20.0
+
+    def __post_init__(self) -> None:
+        require(self.samples >= 1 and self.rotations >= 1 and self.k >= 1,
+                "samples, rotations and k must be >= 1")
+        require(0 < self.friction <= 2 and 0 < self.cone_scale <= 1,
+                "friction must be in (0, 2] and cone_scale in (0, 1]")
+
+
+@dataclass(frozen=True, eq=False)
+class Grasp:
+    """``T_world_G`` (4, 4), the two ``contacts`` (2, 3) (world, m; first on the -y finger's
+    side), their ``width`` (m), and the ``score``."""
+
+    T_world_G: np.ndarray
+    contacts: np.ndarray
+    width: float
+    score: float
+
+
+def _normals(points: np.ndarray, shell: Shell) -> np.ndarray:
+    import open3d as o3d  # slow to import
+
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    pcd.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(20))
+    n = np.asarray(pcd.normals)
+    cam = transform_points(invert_transform(shell.T_world_cam), points + 0.003 * n)
+    return np.where(shell.contains(cam)[:, None], -n, n)
+
+
+def shell_cloud(shell: Shell, step: float = 0.004) -> tuple[np.ndarray, np.ndarray]:
+    """World points (N, 3) of the shell (entry, exit, border walls every ``step`` m) and
+    their outward normals (N, 3)."""
+    front, back = shell.points("world")
+    walls = transform_points(shell.T_world_cam, border_points(shell, step))
+    points = np.concatenate([front, back, walls])
+    return points, _normals(points, shell)
+
+
+def _partner(i: int, points: np.ndarray, normals: np.ndarray, cfg: GraspConfig,
+             cos_cone: float) -> int | None:
+    p1, axis = points[i], -normals[i]
+    rel = points - p1
+    t = rel @ axis
+    radial = np.linalg.norm(rel - t[:, None] * axis, axis=1)
+    ok = ((radial < 0.003) & (t > 0.005) & (t < MAX_OPENING - 2 * cfg.min_clearance)
+          & (normals @ axis > cos_cone))
+    return int(np.flatnonzero(ok)[np.argmin(t[ok])]) if ok.any() else None
+
+
+def _boxes(width_open: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(centre, half extents) of palm and fingers in G for a jaw opening."""
+    fy = width_open / 2 + FINGER_HALF[1]
+    return [(np.array([0.0, 0.0, PALM_Z]), np.array(PALM_HALF)),
+            (np.array([0.0, fy, FINGER_Z]), np.array(FINGER_HALF)),
+            (np.array([0.0, -fy, FINGER_Z]), np.array(FINGER_HALF))]
+
+
+_UNIT_CORNERS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+"""The 8 corners of the cube [-1, 1]^3."""
+
+
+@dataclass(frozen=True, eq=False)
+class _Hull:
+    """A convex hull: its vertices (V, 3) and outward face planes (F, 4), n . x + d <= 0."""
+
+    vertices: np.ndarray
+    planes: np.ndarray
+
+    @classmethod
+    def of(cls, points: np.ndarray, margin: float) -> _Hull:
+        hull = ConvexHull(points)
+        planes = hull.equations.copy()
+        planes[:, 3] -= margin  # grown by ``margin`` m
+        return cls(points[hull.vertices], planes)
+
+
+def _box_hits_hull(T: np.ndarray, lo: np.ndarray, hi: np.ndarray, hull: _Hull) -> bool:
+    """Whether the box [lo, hi] (in frame T) meets the hull, by separating axes: the box's
+    three axes and the hull's face normals (edge-edge axes are left out, so a miss can be
+    reported as a hit, never the other way round)."""
+    local = transform_points(invert_transform(T), hull.vertices)
+    if np.any(local.max(axis=0) < lo) or np.any(local.min(axis=0) > hi):
+        return False
+    corners = transform_points(T, (lo + hi) / 2 + _UNIT_CORNERS * (hi - lo) / 2)
+    outside = corners @ hull.planes[:, :3].T + hull.planes[:, 3] > 0
+    return not np.any(outside.all(axis=0))
+
+
+def _collides(T: np.ndarray, width_open: float, hull: _Hull, support_z: float,
+              cfg: GraspConfig) -> bool:
+    """Fingers or palm, at the grasp or over the approach, meet the object's hull or come
+    within ``table_clearance`` of the support."""
+    back = np.array([0.0, 0.0, cfg.approach])
+    for centre, half in _boxes(width_open):
+        if _box_hits_hull(T, centre - half - back, centre + half, hull):  # swept box
+            return True
+        corners = centre + _UNIT_CORNERS * half
+        for shifted in (corners, corners - back):  # at the grasp, at the approach's start
+            if transform_points(T, shifted)[:, 2].min() < support_z + cfg.table_clearance:
+                return True
+    return False
+
+
+def _frames(y: np.ndarray, n: int) -> list[np.ndarray]:
+    """Rotations with closing axis ``y``, ``n`` approach directions about it."""
+    helper = np.array([0.0, 0.0, -1.0]) if abs(y[2]) < 0.95 else np.array([1.0, 0.0, 0.0])
+    e1 = helper - (helper @ y) * y
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(y, e1)
+    out = []
+    for phi in np.arange(n) * 2 * np.pi / n:
+        z = np.cos(phi) * e1 + np.sin(phi) * e2
+        out.append(np.column_stack([np.cross(y, z), y, z]))
+    return out
+
+
+def _score(R: np.ndarray, n1: np.ndarray, n2: np.ndarray, centre: np.ndarray,
+           centroid: np.ndarray) -> float:
+    y = R[:, 1]
+    antipodal = 0.5 * (float(-n1 @ y) + float(n2 @ y))
+    centring = max(0.0, 1.0 - float(np.linalg.norm(centre - centroid)) / 0.05)
+    downness = max(0.0, float(-R[2, 2]))
+    return 0.5 * antipodal + 0.3 * centring + 0.2 * downness
+
+
+def _diverse(grasps: list[Grasp], cfg: GraspConfig) -> list[Grasp]:
+    kept: list[Grasp] = []
+    for g in sorted(grasps, key=lambda g: -g.score):
+        if all(np.linalg.norm(g.T_world_G[:3, 3] - k.T_world_G[:3, 3]) >= cfg.min_distance
+               or np.degrees(rotation_angle(g.T_world_G[:3, :3], k.T_world_G[:3, :3]))
+               >= cfg.min_angle_deg for k in kept):
+            kept.append(g)
+        if len(kept) == cfg.k:
+            break
+    return kept
+
+
+def sample_grasps(shell: Shell, support_z: float, rng: np.random.Generator,
+                  cfg: GraspConfig | None = None) -> list[Grasp]:
+    """Up to ``cfg.k`` diverse, collision-checked antipodal grasps on ``shell``, best first
+    (module docstring); ``support_z`` the support's height (m, world)."""
+    cfg = cfg or GraspConfig()
+    cloud, normals = shell_cloud(shell)
+    hull = _Hull.of(cloud, cfg.hull_margin)
+    centroid = cloud.mean(axis=0)
+    cos_cone = np.cos(cfg.cone_scale * np.arctan(cfg.friction))
+    grasps = []
+    for i in rng.choice(len(cloud), size=min(cfg.samples, len(cloud)), replace=False):
+        j = _partner(int(i), cloud, normals, cfg, cos_cone)
+        if j is None:
+            continue
+        axis = cloud[j] - cloud[i]
+        width = float(np.linalg.norm(axis))
+        y = axis / width
+        if -normals[i] @ y < cos_cone or normals[j] @ y < cos_cone:
+            continue
+        mid, w_open = (cloud[i] + cloud[j]) / 2, min(MAX_OPENING, width + 2 * cfg.clearance)
+        for R in _frames(y, cfg.rotations):
+            for depth in (0.0, 0.006):
+                T = make_transform(R, mid - depth * R[:, 2])
+                if not _collides(T, w_open, hull, support_z, cfg):
+                    grasps.append(Grasp(T, np.stack([cloud[i], cloud[j]]), width,
+                                        _score(R, normals[i], normals[j], mid, centroid)))
+                    break
+    return _diverse(grasps, cfg)

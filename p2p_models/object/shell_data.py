@@ -1,0 +1,146 @@
+"""Training and test data for shell predictors: exact shells of objects from random views.
+
+Each sample is one object (from a named set, :mod:`p2p_data.assets.object_sets`) at a uniform random
+orientation, seen by the object-view camera (:class:`p2p_data.sim.object_view.ObjectViewConfig`
+intrinsics) from a random direction above it (elevation U[``elevation_deg``]) at a distance
+U[``distance``], looking at its centre of mass. The shell is ray cast exactly
+(:func:`p2p_models.object.shell.render_shell`): entry depth, exit depth, mask. Everything is drawn
+from one Generator; sample ``j`` of object ``i`` uses ``[seed, i, j]``.
+
+For the network, images are cut to a ``crop`` x ``crop`` window centred on the mask's
+bounding box (zero outside the image): :func:`crop_window`, :func:`to_inputs`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from tqdm import tqdm
+
+from p2p_data.assets.meshes import prepare_mesh
+from p2p_data.assets.object_sets import load_object, object_names
+from p2p_data.camera import Intrinsics, look_at
+from p2p_data.config import require
+from p2p_data.geometry import make_transform, random_rotation
+from p2p_data.sim.object_view import ObjectViewConfig
+from p2p_models.object.shell import render_shell
+
+DEPTH_SCALE = 0.1
+"""Metres per network unit: relative depths and thicknesses are divided by it."""
+
+
+@dataclass(frozen=True)
+class ShellDataConfig:
+    """Which objects, how many views of each, and the view ranges."""
+
+    set_name: str = "synthetic"
+    split: str = "train"
+    objects: int = 200
+    views: int = 8
+    distance: tuple[float, float] = (0.28, 0.42)
+    elevation_deg: tuple[float, float] = (30.0, 85.0)
+    crop: int = 96
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        require(self.objects >= 1 and self.views >= 1, "objects and views must be >= 1")
+        require(self.crop % 8 == 0 and self.crop >= 32, "crop must be a multiple of 8, >= 32")
+
+
+@dataclass(frozen=True, eq=False)
+class ShellSamples:
+    """``entry``, ``exit`` (N, crop, crop) float32 m (0 outside the mask), ``mask`` (N, crop,
+    crop) bool, each window's ``top_left`` (N, 2) (row, col) in the full view, and which
+    object each sample shows."""
+
+    entry: np.ndarray
+    exit: np.ndarray
+    mask: np.ndarray
+    top_left: np.ndarray
+    names: list[str]
+
+    def intrinsics(self, i: int) -> Intrinsics:
+        """Intrinsics of sample ``i``'s window (the view's, principal point shifted)."""
+        full, (r0, c0), s = view_intrinsics(), self.top_left[i], self.entry.shape[-1]
+        return Intrinsics(s, s, full.fx, full.fy, full.cx - c0, full.cy - r0)
+
+
+def view_intrinsics() -> Intrinsics:
+    ov = ObjectViewConfig()
+    return Intrinsics.from_fov(ov.width, ov.height, ov.fov_y_deg)
+
+
+def crop_window(mask: np.ndarray, size: int) -> tuple[int, int]:
+    """Top-left (row, col) of the ``size`` window centred on the mask's bounding box."""
+    rows, cols = np.nonzero(mask)
+    if len(rows) == 0:
+        return (mask.shape[0] - size) // 2, (mask.shape[1] - size) // 2
+    r = (rows.min() + rows.max() + 1) // 2 - size // 2
+    c = (cols.min() + cols.max() + 1) // 2 - size // 2
+    return int(r), int(c)
+
+
+def crop(image: np.ndarray, top_left: tuple[int, int], size: int) -> np.ndarray:
+    """The ``size`` x ``size`` window at ``top_left`` of ``image`` (H, W), zero outside."""
+    out = np.zeros((size, size), dtype=image.dtype)
+    r0, c0 = top_left
+    rs, cs = max(r0, 0), max(c0, 0)
+    re, ce = min(r0 + size, image.shape[0]), min(c0 + size, image.shape[1])
+    if rs < re and cs < ce:
+        out[rs - r0:re - r0, cs - c0:ce - c0] = image[rs:re, cs:ce]
+    return out
+
+
+def uncrop(window: np.ndarray, top_left: tuple[int, int], shape: tuple[int, int]
+           ) -> np.ndarray:
+    """Inverse of :func:`crop` (zero where the window did not reach)."""
+    out = np.zeros(shape, dtype=window.dtype)
+    size = window.shape[0]
+    r0, c0 = top_left
+    rs, cs = max(r0, 0), max(c0, 0)
+    re, ce = min(r0 + size, shape[0]), min(c0 + size, shape[1])
+    if rs < re and cs < ce:
+        out[rs:re, cs:ce] = window[rs - r0:re - r0, cs - c0:ce - c0]
+    return out
+
+
+def to_inputs(entry: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Network input (2, S, S) float32 (mask; entry depth relative to its median within the
+    mask, in :data:`DEPTH_SCALE` units) and that median (m), for one cropped sample."""
+    ref = float(np.median(entry[mask])) if mask.any() else 0.0
+    rel = np.where(mask, (entry - ref) / DEPTH_SCALE, 0.0)
+    return np.stack([mask.astype(np.float32), rel.astype(np.float32)]), ref
+
+
+def _sample(mesh, rng: np.random.Generator, cfg: ShellDataConfig):
+    m = mesh.copy().apply_transform(make_transform(random_rotation(rng)))
+    el = np.radians(rng.uniform(*cfg.elevation_deg))
+    az = rng.uniform(-np.pi, np.pi)
+    dist = rng.uniform(*cfg.distance)
+    eye = dist * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    shell = render_shell(m, view_intrinsics(), look_at(eye, (0.0, 0.0, 0.0)))
+    tl = crop_window(shell.mask, cfg.crop)
+    return (crop(shell.entry, tl, cfg.crop), crop(shell.exit, tl, cfg.crop),
+            crop(shell.mask, tl, cfg.crop), tl)
+
+
+def make_samples(cfg: ShellDataConfig, progress: bool = False) -> ShellSamples:
+    """``cfg.objects`` x ``cfg.views`` samples (module docstring)."""
+    names = object_names(cfg.set_name, cfg.split, cfg.objects)
+    entry, exit_, mask, corners, shown = [], [], [], [], []
+    for i, name in enumerate(tqdm(names, desc=f"shells {cfg.set_name}", unit="object",
+                                  disable=not progress)):
+        raw, scale = load_object(cfg.set_name, name)
+        mesh = prepare_mesh(raw, name, scale).mesh
+        for j in range(cfg.views):
+            e, x, m, tl = _sample(mesh, np.random.default_rng([cfg.seed, i, j]), cfg)
+            if m.sum() < 10:
+                continue
+            entry.append(e)
+            exit_.append(x)
+            mask.append(m)
+            corners.append(tl)
+            shown.append(name)
+    return ShellSamples(np.stack(entry), np.stack(exit_), np.stack(mask),
+                        np.array(corners, dtype=int).reshape(-1, 2), shown)

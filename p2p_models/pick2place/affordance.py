@@ -1,0 +1,149 @@
+"""The Pick2Place affordance model: object-kernel cross-correlation over perspective views.
+
+As the paper's implementation details, with sizes chosen so that scoring 16 views x 72
+object orientations stays cheap on a CPU:
+
+* **View encoder** ``p``: 5 convolutions (kernel 3, ReLU) over the H x W x 1 perspective depth
+  (depth relative to its median over valid pixels, in 0.1 m units, plus a validity channel);
+  the 2nd and 4th have stride 2, so scene features are (C, H/4, W/4).
+* **Object encoder** ``q``: 4 3D convolutions over the (rotated) R^3 TSDF that reduce its
+  depth axis (the view's z, :mod:`p2p_models.object.tsdf` index order) to 1 (strides 2, 2, 2 along
+  depth, then a convolution spanning the remaining depth), then 4 2D convolutions, the 2nd
+  and 4th with stride 2, producing ``M * C`` channels on a (R/4) x (R/4) grid: M kernels of C
+  channels.
+* **Cross-correlation**: the scene features correlated with each orientation's M kernels
+  (``conv2d``, "same" padding), giving M channels per (view, orientation) pair.
+* **Decoder**: 2 convolutions to one channel, upsampled bilinearly x4 to H x W: the logits
+  of the affordance map, one per pixel. Its hidden layer has only M channels, so it uses a
+  leaky ReLU (slope ``DECODER_SLOPE``): with a plain ReLU, one large step can turn all M
+  negative everywhere, after which the map is constant and no gradient reaches any layer
+  (seen in a 1-demo run: the map's logits all equal, the loss stuck at its initial value).
+
+``scores(views, tsdfs)`` returns logits (V, O, H, W) for every pair of V views and O rotated
+TSDFs, encoding each view once and each TSDF once. Training uses binary cross-entropy on the
+labelled pixel (:func:`pixel_loss`), with other pixels of the same map as negatives.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+from p2p_data.config import require
+
+DECODER_SLOPE = 0.01
+"""Negative slope of the decoder's hidden activation (module docstring)."""
+
+
+@dataclass(frozen=True)
+class AffordanceConfig:
+    """Channel counts; the TSDF resolution must be a multiple of 8."""
+
+    view_channels: int = 16
+    object_channels: int = 16
+    kernels: int = 4
+    tsdf_resolution: int = 32
+    depth_unit: float = 0.1
+    """Metres per input unit of the view's relative depth."""
+
+    def __post_init__(self) -> None:
+        require(self.tsdf_resolution % 8 == 0, "tsdf_resolution must be a multiple of 8")
+        require(self.view_channels >= 1 and self.kernels >= 1, "channels must be >= 1")
+
+
+def _conv(c_in: int, c_out: int, stride: int = 1) -> nn.Sequential:
+    return nn.Sequential(nn.Conv2d(c_in, c_out, 3, stride=stride, padding=1), nn.ReLU())
+
+
+class ViewEncoder(nn.Module):
+    """(V, 2, H, W) -> (V, C, H/4, W/4)."""
+
+    def __init__(self, cfg: AffordanceConfig) -> None:
+        super().__init__()
+        c = cfg.view_channels
+        self.net = nn.Sequential(_conv(2, c), _conv(c, c, 2), _conv(c, c), _conv(c, c, 2),
+                                 nn.Conv2d(c, c, 3, padding=1))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)
+
+
+class ObjectEncoder(nn.Module):
+    """(O, R, R, R) TSDFs (z, y, x) -> (O, M, C, R/4, R/4) correlation kernels."""
+
+    def __init__(self, cfg: AffordanceConfig) -> None:
+        super().__init__()
+        c, r = cfg.object_channels, cfg.tsdf_resolution
+        self.cfg = cfg
+        self.volume = nn.Sequential(
+            nn.Conv3d(1, c, 3, stride=(2, 1, 1), padding=1), nn.ReLU(),
+            nn.Conv3d(c, c, 3, stride=(2, 1, 1), padding=1), nn.ReLU(),
+            nn.Conv3d(c, c, 3, stride=(2, 1, 1), padding=1), nn.ReLU(),
+            nn.Conv3d(c, c, (r // 8, 3, 3), padding=(0, 1, 1)), nn.ReLU())
+        m = cfg.kernels * cfg.view_channels
+        self.plane = nn.Sequential(_conv(c, c), _conv(c, c, 2), _conv(c, c),
+                                   nn.Conv2d(c, m, 3, stride=2, padding=1))
+
+    def forward(self, tsdf: torch.Tensor) -> torch.Tensor:
+        x = self.volume(tsdf.unsqueeze(1)).squeeze(2)  # depth reduced to 1
+        k = self.plane(x)
+        o, _, h, w = k.shape
+        return k.view(o, self.cfg.kernels, self.cfg.view_channels, h, w)
+
+
+def view_inputs(depth: torch.Tensor, unit: float) -> torch.Tensor:
+    """(V, H, W) metric depth (0 = none) -> (V, 2, H, W): validity and relative depth."""
+    valid = (depth > 0).float()
+    med = torch.stack([d[d > 0].median() if (d > 0).any() else d.new_zeros(()) for d in depth])
+    rel = (depth - med[:, None, None]) / unit * valid
+    return torch.stack([valid, rel], dim=1)
+
+
+class AffordanceModel(nn.Module):
+    """Pick2Place's place model ``f_v`` (module docstring)."""
+
+    def __init__(self, cfg: AffordanceConfig | None = None) -> None:
+        super().__init__()
+        self.cfg = cfg or AffordanceConfig()
+        self.view = ViewEncoder(self.cfg)
+        self.object = ObjectEncoder(self.cfg)
+        m = self.cfg.kernels
+        self.decoder = nn.Sequential(nn.Conv2d(m, m, 3, padding=1),
+                                     nn.LeakyReLU(DECODER_SLOPE),
+                                     nn.Conv2d(m, 1, 3, padding=1))
+
+    def correlate(self, feats: torch.Tensor, kernels: torch.Tensor) -> torch.Tensor:
+        """(V, C, h, w) scene features x (O, M, C, k, k) kernels -> (V, O, M, h, w)."""
+        o, m, c, kh, kw = kernels.shape
+        out = nn.functional.conv2d(feats, kernels.reshape(o * m, c, kh, kw),
+                                   padding=(kh // 2, kw // 2))
+        out = out[..., :feats.shape[-2], :feats.shape[-1]]
+        return out.reshape(feats.shape[0], o, m, *out.shape[-2:]) / (c * kh * kw) ** 0.5
+
+    def scores(self, depth: torch.Tensor, tsdfs: torch.Tensor | None = None,
+               kernels: torch.Tensor | None = None) -> torch.Tensor:
+        """Logits (V, O, H, W) for V views (V, H, W) (m) and O rotated TSDFs (O, R, R, R),
+        or their ``kernels`` (``self.object(tsdfs)``) when already encoded."""
+        v, h, w = depth.shape
+        feats = self.view(view_inputs(depth, self.cfg.depth_unit))
+        corr = self.correlate(feats, kernels if kernels is not None else self.object(tsdfs))
+        o, m = corr.shape[1], corr.shape[2]
+        logits = self.decoder(corr.reshape(v * o, m, *corr.shape[-2:]))
+        up = nn.functional.interpolate(logits, size=(h, w), mode="bilinear",
+                                       align_corners=False)
+        return up.view(v, o, h, w)
+
+
+def pixel_loss(logits: torch.Tensor, v: int, o: int, uv: tuple[int, int]) -> torch.Tensor:
+    """Binary cross-entropy of the labelled pixel ``uv`` = (u, v) of map (view ``v``,
+    orientation ``o``) as positive and every other pixel of that map as negative (the
+    negatives weighted to count as much as the positive)."""
+    m = logits[v, o]
+    target = torch.zeros_like(m)
+    target[uv[1], uv[0]] = 1.0
+    weight = torch.full_like(m, 1.0 / (m.numel() - 1))
+    weight[uv[1], uv[0]] = 1.0
+    return nn.functional.binary_cross_entropy_with_logits(m, target, weight=weight,
+                                                          reduction="sum") / 2

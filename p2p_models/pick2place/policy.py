@@ -1,0 +1,108 @@
+"""The Pick2Place policy: score every (grasp, insertion direction) pair, rank the placements.
+
+For an episode: K grasps on the object's shell (:mod:`p2p_models.object.grasps`), the object's TSDF
+(:mod:`p2p_models.object.tsdf`, in the object view's camera axes) and V insertion views (depth
+rendered along each direction ``d``, :mod:`p2p_models.scene.views`). Each grasp fixes how the
+object looks in every insertion view (:func:`p2p_models.pick2place.conversion.tsdf_rotation`), so
+the
+TSDF is rotated and encoded once per grasp and each view once; the model scores all V x K
+pairs at once, and every pixel of every map is a candidate placement ``(u, v, R_object,
+a_insert)``.
+
+:func:`rank_placements` returns the ``top`` best candidates as full placements (T_pick,
+a_insert, T_place, the placed object pose), best first; :func:`best_feasible` takes the
+first that a constraint accepts (the limited-workspace ball, reachability): the diversity of
+solutions is the paper's point.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from p2p_data.camera import Intrinsics
+from p2p_models.object.grasps import Grasp
+from p2p_models.object.tsdf import ObjectTSDF, rotate_tsdf
+from p2p_models.pick2place.affordance import AffordanceModel
+from p2p_models.pick2place.conversion import M_GV, object_rotation, place_from_pixel, tsdf_rotation
+
+
+@dataclass(frozen=True, eq=False)
+class Placement:
+    """One candidate: its logit, which view and grasp, the pixel (u, v), and the action."""
+
+    score: float
+    view: int
+    grasp: int
+    uv: tuple[int, int]
+    a_insert: np.ndarray
+    R_object: np.ndarray
+    T_pick: np.ndarray
+    T_place: np.ndarray
+    T_world_O: np.ndarray
+    """The object's volume frame (:mod:`p2p_models.object.tsdf`) once placed."""
+
+
+def grasp_tsdfs(tsdf: ObjectTSDF, grasps: Sequence[Grasp], R_world_C: np.ndarray
+                ) -> torch.Tensor:
+    """(K, R, R, R): the TSDF as each grasp makes it look in any insertion view."""
+    rots = np.stack([tsdf_rotation(g.T_world_G[:3, :3], R_world_C) for g in grasps])
+    return rotate_tsdf(torch.from_numpy(tsdf.values),
+                       torch.from_numpy(rots).float())
+
+
+def _top_pixels(model: AffordanceModel, depths: np.ndarray, kernels: torch.Tensor, top: int,
+                chunk: int) -> list[tuple[float, int, int, int, int]]:
+    """The ``top`` best (logit, view, grasp, u, v) over all maps, ``chunk`` views at a time."""
+    best: list[tuple[float, int, int, int, int]] = []
+    for v0 in range(0, len(depths), chunk):
+        d = torch.as_tensor(depths[v0:v0 + chunk], dtype=torch.float32)
+        scores = model.scores(d, kernels=kernels)
+        scores = torch.where((d > 0)[:, None], scores, torch.full_like(scores, -torch.inf))
+        vals, idx = torch.topk(scores.flatten(), min(top, scores.numel()))
+        _, k_n, h, w = scores.shape
+        for val, i in zip(vals.tolist(), idx.tolist(), strict=True):
+            if not np.isfinite(val):
+                break
+            vi, rest = divmod(i, k_n * h * w)
+            gi, pix = divmod(rest, h * w)
+            y, x = divmod(pix, w)
+            best.append((val, v0 + vi, gi, x, y))
+    return sorted(best, key=lambda t: -t[0])[:top]
+
+
+@torch.no_grad()
+def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarray,
+                    intr: Intrinsics, grasps: Sequence[Grasp], tsdf: ObjectTSDF,
+                    T_world_C: np.ndarray, top: int = 100, clearance: float = 0.005,
+                    volumes: torch.Tensor | None = None, chunk: int = 16
+                    ) -> list[Placement]:
+    """The ``top`` best placements over ``depths`` (V, H, W) (m) rendered from ``views``
+    (V, 4, 4) ``T_world_V``, for ``grasps`` on the object whose TSDF is ``tsdf``, captured by
+    the object view at ``T_world_C``; ``volumes`` the grasps' rotated TSDFs if already made.
+    Each grasp's TSDF is encoded once; views are scored ``chunk`` at a time."""
+    if not grasps:
+        return []
+    vols = volumes if volumes is not None else grasp_tsdfs(tsdf, grasps, T_world_C[:3, :3])
+    kernels = model.object(vols)
+    T_world_O0 = T_world_C @ tsdf.T_cam_O
+    inside = tsdf.inside_points()
+    out = []
+    for val, vi, gi, x, y in _top_pixels(model, depths, kernels, top, chunk):
+        T_pick = grasps[gi].T_world_G
+        T_place, T_world_O = place_from_pixel((x, y), float(depths[vi, y, x]), intr, views[vi],
+                                              T_pick, T_world_O0, inside, clearance)
+        R_insert = views[vi][:3, :3] @ M_GV.T
+        out.append(Placement(val, vi, gi, (x, y), views[vi][:3, 2].copy(),
+                             object_rotation(T_pick[:3, :3], R_insert), T_pick, T_place,
+                             T_world_O))
+    return out
+
+
+def best_feasible(placements: Sequence[Placement],
+                  feasible: Callable[[Placement], bool]) -> Placement | None:
+    """The highest-scoring placement that ``feasible`` accepts, or None."""
+    return next((p for p in placements if feasible(p)), None)

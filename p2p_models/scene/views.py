@@ -1,0 +1,62 @@
+"""Insertion directions and the perspective views along them.
+
+For a target with an opening, insertion directions ``d`` lie in a cone of half angle
+``half_angle_deg`` around the opening's inward axis (shelf: +y, into the shelf, kept level or
+downward; block insertion: into the fixture's slot). Each direction gets a view camera
+(:func:`view_pose`): backed off ``distance`` m from the target centre along ``-d``, looking
+along ``d`` with world +Z up (:func:`p2p_models.pick2place.conversion.view_rotation`), so the view's
+optical axis is the insertion direction and a pixel ``(u, v)`` with its rendered depth is a
+placement position (:func:`p2p_models.pick2place.conversion.place_from_pixel`).
+
+Directions: :func:`insertion_directions` gives ``n`` of them, deterministic by default (a
+Fibonacci spiral covering the cone evenly, the axis first) or uniform in the cone from a
+Generator.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from p2p_data.geometry import make_transform
+from p2p_models.pick2place.conversion import view_rotation
+
+
+def _basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    helper = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    e1 = np.cross(axis, helper)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(axis, e1)
+
+
+def insertion_directions(axis: Sequence[float], half_angle_deg: float = 40.0, n: int = 16,
+                         rng: np.random.Generator | None = None,
+                         max_z: float | None = None) -> np.ndarray:
+    """(n, 3) unit directions within ``half_angle_deg`` of ``axis``; with ``max_z``, their
+    world z is clipped to at most it (shelf: 0, never upward through the board)."""
+    a = np.asarray(axis, dtype=float)
+    a = a / np.linalg.norm(a)
+    cos_max = np.cos(np.radians(half_angle_deg))
+    if rng is None:
+        k = np.arange(n)
+        cos_t = 1.0 - (1.0 - cos_max) * k / max(n - 1, 1)
+        phi = k * np.pi * (3.0 - np.sqrt(5.0))  # golden angle
+    else:
+        cos_t = rng.uniform(cos_max, 1.0, n)
+        phi = rng.uniform(-np.pi, np.pi, n)
+    e1, e2 = _basis(a)
+    sin_t = np.sqrt(np.clip(1.0 - cos_t ** 2, 0.0, None))
+    d = cos_t[:, None] * a + sin_t[:, None] * (np.cos(phi)[:, None] * e1
+                                               + np.sin(phi)[:, None] * e2)
+    if max_z is not None:
+        d[:, 2] = np.minimum(d[:, 2], max_z)
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return d
+
+
+def view_pose(target: Sequence[float], d: Sequence[float], distance: float) -> np.ndarray:
+    """``T_world_V`` (4, 4): ``distance`` m back from ``target`` along ``-d``, looking
+    along ``d``, world +Z up."""
+    d = np.asarray(d, dtype=float) / np.linalg.norm(d)
+    return make_transform(view_rotation(d), np.asarray(target, dtype=float) - distance * d)

@@ -1,0 +1,89 @@
+"""The method registry: every method behind one interface; the harness and the CLI
+dispatch through it."""
+
+from pathlib import Path
+
+import pytest
+
+from p2p_bench.methods import METHODS, TRAIN_METHODS, TrainRequest, get_method
+from p2p_bench.methods.base import Method
+from p2p_bench.methods.evaluation import METHODS as EVAL_METHODS
+from p2p_bench.methods.evaluation import EvalConfig
+from p2p_bench.tables.harness import TrainCell, train_cell
+from p2p_bench.tables.profiles import PROFILES
+from p2p_data.config import ConfigError
+from p2p_data.errors import UserError
+
+
+def test_the_registry_holds_the_paper_s_methods_and_the_oracle():
+    assert list(METHODS) == ["pick2place", "gt-state", "transporter", "oracle"]
+    assert EVAL_METHODS == tuple(METHODS)
+    assert TRAIN_METHODS == ("pick2place", "gt-state", "transporter")
+    assert all(m.name == name for name, m in METHODS.items())
+
+
+def test_an_unknown_method_is_one_clear_error():
+    with pytest.raises(UserError, match="unknown method 'cliport'; one of pick2place"):
+        get_method("cliport")
+
+
+def test_the_oracle_trains_nothing_and_acts_on_block_insertion_only():
+    with pytest.raises(UserError, match="oracle needs no training"):
+        get_method("oracle").train(TrainRequest("block-insertion", ("x",)), Path("o.pt"))
+    with pytest.raises(ConfigError, match="oracle needs a goal pose"):
+        EvalConfig(task="shelf", method="oracle")
+    EvalConfig(task="block-insertion", method="oracle")
+
+
+@pytest.mark.parametrize("name", ["gt-state", "transporter"])
+def test_baselines_refuse_online_trial_and_error(name):
+    req = TrainRequest("shelf", ("x",), online_episodes=3)
+    with pytest.raises(UserError, match=f"{name} learns from stored attempts only"):
+        get_method(name).train(req, Path("o.pt"))
+
+
+def test_every_trainable_method_names_its_defaults():
+    for name in TRAIN_METHODS:
+        d = get_method(name).defaults()
+        assert d["steps"] >= 1 and d["lr"] > 0, name
+
+
+class _Recorder(Method):
+    name = "gt-state"
+
+    def __init__(self) -> None:
+        self.requests: list[TrainRequest] = []
+
+    def _train(self, req, out, progress):
+        self.requests.append(req)
+        Path(out).write_bytes(b"checkpoint")
+        return {}
+
+    def decider(self, task, checkpoint):
+        raise NotImplementedError
+
+
+@pytest.mark.parametrize(("table", "n_demos", "episodes"), [("block-insertion", 10, 10),
+                                                            ("shelf", 0, -1)])
+def test_the_harness_trains_a_cell_through_the_registry(tmp_path, monkeypatch, table, n_demos,
+                                                        episodes):
+    rec = _Recorder()
+    monkeypatch.setitem(METHODS, "gt-state", rec)
+    profile = PROFILES["cpu"]
+    out = tmp_path / "cell.pt"
+    train_cell(TrainCell(table, "gt-state", n_demos, 3), tmp_path / "store", profile, out,
+               progress=False)
+    (req,) = rec.requests
+    assert (req.task, req.data, req.episodes, req.seed) == (table, (str(tmp_path / "store"),),
+                                                            episodes, 3)
+    assert req.steps == profile.gt_state_steps and req.online_episodes == 0
+    assert out.read_bytes() == b"checkpoint" and not out.with_suffix(".part").exists()
+
+
+def test_pick2place_learns_online_only_where_the_task_learns_by_trial_and_error():
+    cpu = PROFILES["cpu"]
+    shelf = cpu.train_request("pick2place", "shelf", "s", 0, 0)
+    block = cpu.train_request("pick2place", "block-insertion", "s", 10, 0)
+    assert (shelf.online_episodes, shelf.episodes) == (cpu.shelf_online, -1)
+    assert (block.online_episodes, block.episodes) == (0, 10)
+    assert (block.steps, block.batch) == (cpu.pick2place_steps, cpu.pick2place_batch)

@@ -1,0 +1,161 @@
+"""``p2p-bench train`` and ``evaluate``: the commands the harness runs, end to end, small."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from p2p_bench.cli.main import main as bench_main
+from p2p_bench.methods.evaluation import COLUMNS, wilson
+from p2p_data.cli.gen import main as gen_main
+from p2p_data.seeding import episode_seed
+from p2p_data.store.episodes import open_store
+from p2p_models.checkpoints import load_affordance
+
+
+def test_wilson_interval_known_values():
+    lo, hi = wilson(10, 20)
+    assert lo == pytest.approx(0.2993, abs=1e-4) and hi == pytest.approx(0.7007, abs=1e-4)
+    lo, hi = wilson(0, 20)
+    assert lo == 0.0 and hi == pytest.approx(0.1611, abs=1e-4)
+    assert wilson(20, 20)[1] == 1.0
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demos") / "block-id"
+    assert gen_main(["--task", "block-insertion", "--n", "3", "--setting", "id", "--out",
+                     str(out), "--workers", "1", "--no-progress"]) == 0
+    return out
+
+
+def test_train_then_evaluate_block_insertion(demos, tmp_path, capsys):
+    ckpt = tmp_path / "p2p.pt"
+    assert bench_main(["train", "--task", "block-insertion", "--data", str(demos),
+                       "--episodes", "3", "--steps", "2", "--batch", "1", "--seed", "4",
+                       "--out", str(ckpt), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "from 3 stored episodes" in out and "labelled maps" in out
+    _, meta = load_affordance(ckpt)
+    assert meta["seeds"] == {"train": 4} and meta["training"]["n_demos"] == 3
+    store = open_store(demos, mode="r")
+    assert meta["datasets"][0].config_sha256 == store.attrs["config_sha256"]
+    assert meta["datasets"][0].episodes == 3
+    assert meta["training"]["candidates"]["directions"]["n"] == 64
+
+    rows_csv = tmp_path / "rows.csv"
+    assert bench_main(["evaluate", "--task", "block-insertion", "--setting", "id",
+                       "--episodes", "1", "--checkpoint", str(ckpt), "--out", str(rows_csv),
+                       "--no-progress"]) == 0
+    assert "success" in capsys.readouterr().out
+    rows = list(csv.DictReader(rows_csv.open()))
+    assert tuple(rows[0]) == COLUMNS and len(rows) == 1
+    r = rows[0]
+    assert (r["method"], r["table"], r["setting"], r["n_demos"], r["train_seed"]) == \
+        ("pick2place", "block-insertion", "id", "3", "4")
+    assert int(r["episode_seed"]) == episode_seed(0, "block-insertion", "test", 0)
+    assert r["success"] in ("0", "1") and float(r["decision_s"]) > 0
+    saved = json.loads(rows_csv.with_suffix(".json").read_text())
+    assert saved["eval"]["episodes"] == 1 and saved["checkpoint"] == str(ckpt)
+
+
+def test_the_oracle_choice_reaches_the_goal(tmp_path, capsys):
+    rows_csv = tmp_path / "oracle.csv"
+    # test episode 1 (base seed 0) has grasps that reach its goal with the camera side up
+    assert bench_main(["evaluate", "--method", "oracle", "--task", "block-insertion",
+                       "--setting", "id", "--episodes", "2", "--out", str(rows_csv),
+                       "--no-progress"]) == 0
+    rows = list(csv.DictReader(rows_csv.open()))
+    assert [r["method"] for r in rows] == ["oracle", "oracle"]
+    assert rows[1]["success"] == "1" and rows[0]["reason"] == "no_feasible_placement"
+
+
+def test_shelf_trial_and_error_online(tmp_path, capsys):
+    ckpt = tmp_path / "shelf.pt"
+    assert bench_main(["train", "--task", "shelf", "--online", "1", "--epsilon", "1.0",
+                       "--updates", "1", "--batch", "1", "--out", str(ckpt),
+                       "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    _, meta = load_affordance(ckpt)
+    online = meta["metrics"]["online"]
+    assert online["episodes"] == 1 and f"online {online['successes']}/1 successes" in out
+    assert meta["training"]["n_demos"] == 0
+
+
+@pytest.mark.parametrize("argv,match", [
+    (["train", "--task", "shelf", "--out", "x.pt"], "nothing to train on"),
+    (["train", "--data", "/nonexistent", "--out", "x.pt"], "not a pick2place episode store"),
+    (["evaluate", "--checkpoint", "/nonexistent.pt", "--out", "r.csv"], "no affordance"),
+    (["evaluate", "--out", "r.csv"], "needs --checkpoint"),
+    (["evaluate", "--method", "oracle", "--task", "shelf", "--out", "r.csv"], "goal pose"),
+    (["evaluate", "--setting", "sideways", "--checkpoint", "x.pt", "--out", "r.csv"],
+     "setting"),
+])
+def test_bad_train_and_evaluate_arguments_are_one_line_errors(argv, match, capsys, tmp_path,
+                                                              monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert bench_main(argv) == 2
+    err = capsys.readouterr().err
+    assert match in err and "Traceback" not in err
+
+
+def test_train_from_stored_shelf_attempts(tmp_path, capsys):
+    store = tmp_path / "shelf"
+    assert gen_main(["--task", "shelf", "--n", "1", "--attempts", "3", "--out", str(store),
+                     "--workers", "1", "--no-progress"]) == 0
+    ckpt = tmp_path / "shelf.pt"
+    assert bench_main(["train", "--task", "shelf", "--data", str(store), "--steps", "1",
+                       "--batch", "1", "--out", str(ckpt), "--no-progress"]) == 0
+    _, meta = load_affordance(ckpt)
+    # the explorer's attempts are Pick2Place actions: each labels its own view and pixel
+    assert 1 <= meta["metrics"]["samples"] <= 3
+    assert meta["metrics"]["episodes"] == 1 and meta["training"]["n_demos"] == 1
+
+
+@pytest.mark.slow
+def test_block_insertion_ten_demos_reaches_its_stated_rate(tmp_path):
+    """The issue's run (README, results/pick2place-block-id-10): 10 ID demos, 1500 steps,
+    20 ID test seeds; measured 3/20. Fails below 2/20. About 20 minutes on 2 cores."""
+    demos, ckpt, rows_csv = tmp_path / "demos", tmp_path / "p2p.pt", tmp_path / "rows.csv"
+    assert gen_main(["--task", "block-insertion", "--n", "10", "--setting", "id", "--out",
+                     str(demos), "--no-progress"]) == 0
+    assert bench_main(["train", "--task", "block-insertion", "--data", str(demos),
+                       "--episodes", "10", "--steps", "1500", "--out", str(ckpt),
+                       "--no-progress"]) == 0
+    assert bench_main(["evaluate", "--task", "block-insertion", "--setting", "id",
+                       "--episodes", "20", "--checkpoint", str(ckpt), "--out", str(rows_csv),
+                       "--no-progress"]) == 0
+    rows = list(csv.DictReader(rows_csv.open()))
+    assert sum(int(r["success"]) for r in rows) >= 2
+
+
+def test_empty_attempt_slots_are_not_labels():
+    """A shelf episode whose explorer found no attempt stores empty slots (reason -1, zero
+    poses and direction); they used to reach the labeller and fail on a nan direction."""
+    from p2p_bench.methods.pick2place import _attempt_samples
+
+    empty = {"attempts/T_pick": np.zeros((3, 4, 4)), "attempts/a_insert": np.zeros((3, 3)),
+             "attempts/T_place": np.zeros((3, 4, 4)), "attempts/reward": np.zeros(3),
+             "attempts/reason": np.full(3, -1, np.int8)}
+    assert _attempt_samples(None, empty) == []  # the candidates are never touched
+
+
+def test_an_object_too_large_for_the_volume_is_a_recorded_failure(monkeypatch):
+    """Shelf test scenes hold YCB-like objects up to 0.22 m, more than the TSDF volume;
+    that ended the cpu run with a ValueError, and is now the episode's outcome."""
+    from p2p_bench.methods import rollout as ro
+    from p2p_data.generation.config import GenConfig
+    from p2p_models.object.tsdf import ObjectTooLarge
+    from p2p_models.pick2place.affordance import AffordanceModel
+    from p2p_models.pick2place.candidates import CandidateConfig
+
+    def too_large(*args, **kwargs):
+        raise ObjectTooLarge("object spans 0.217 m, more than the volume holds (0.208 m)")
+
+    monkeypatch.setattr(ro, "make_candidates", too_large)
+    decider = ro.model_decider(AffordanceModel(), CandidateConfig.for_task("block-insertion"))
+    task_cfg = GenConfig(task="block-insertion", n=1, split="test").task_config()
+    r = ro.rollout(decider, "block-insertion", task_cfg, episode_seed(0, "block-insertion",
+                                                                      "test", 0))
+    assert (r.success, r.reason, r.outcome) == (False, ro.OBJECT_TOO_LARGE, None)

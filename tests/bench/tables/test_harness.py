@@ -1,0 +1,147 @@
+"""``p2p-bench run``: the smoke profile end to end into ``report``, caching and resuming."""
+
+import csv
+import json
+
+import pytest
+
+from p2p_bench.cli.main import main as bench_main
+from p2p_bench.tables.harness import (
+    TrainCell,
+    checkpoint_path,
+    claim_runs,
+    plan,
+    rows_path,
+    run_table,
+    skip_unplanned,
+    write_skip,
+)
+from p2p_bench.tables.paper import METHOD_ORDER
+from p2p_bench.tables.profiles import PROFILES, Profile
+from p2p_data.errors import ConfigError, UserError
+from p2p_data.seeding import episode_seed
+
+
+def test_plan_orders_cells_and_names_them():
+    cells = plan("block-insertion", PROFILES["cpu"], METHOD_ORDER, (0, 1))
+    assert len(cells) == 3 * 3 * 2
+    assert cells[0] == TrainCell("block-insertion", "gt-state", 1, 0)
+    assert [c.n_demos for c in cells] == sorted(c.n_demos for c in cells)
+    assert cells[-1].name == "pick2place-n100-s1" and cells[-1].column("ood") == "OOD_100"
+    shelf = plan("shelf", PROFILES["cpu"], ("transporter",), (3,))
+    assert shelf == [TrainCell("shelf", "transporter", 0, 3)]
+    assert shelf[0].name == "transporter-s3"
+    assert shelf[0].column("limited") == "limited_workspace"
+
+
+def test_profiles_are_validated():
+    with pytest.raises(ConfigError, match="test_episodes"):
+        Profile("x", test_episodes=0)
+    with pytest.raises(ConfigError, match="demos"):
+        Profile("x", demos=())
+
+
+def test_a_runs_folder_keeps_its_profile(tmp_path):
+    claim_runs(tmp_path / "r", PROFILES["smoke"])
+    claim_runs(tmp_path / "r", PROFILES["smoke"])
+    with pytest.raises(UserError, match="holds runs of profile 'smoke'"):
+        claim_runs(tmp_path / "r", PROFILES["cpu"])
+
+
+def test_bad_run_arguments_are_one_line_errors(tmp_path, capsys):
+    assert bench_main(["run", "--table", "shelf", "--hours", "0", "--runs",
+                       str(tmp_path)]) == 2
+    assert "--hours must be > 0" in capsys.readouterr().err
+    with pytest.raises(UserError, match="methods must be among"):
+        run_table("shelf", PROFILES["smoke"], tmp_path / "r", methods=("ravens",))
+
+
+def _csv(path):
+    return list(csv.reader(open(path)))
+
+
+@pytest.fixture(scope="module")
+def block_runs(tmp_path_factory):
+    runs = tmp_path_factory.mktemp("runs") / "smoke"
+    assert bench_main(["run", "--table", "block-insertion", "--profile", "smoke", "--runs",
+                       str(runs), "--no-progress"]) == 0
+    return runs
+
+
+def test_block_smoke_run_writes_every_cell_and_report_fills_table1(block_runs, tmp_path):
+    for cell in plan("block-insertion", PROFILES["smoke"], METHOD_ORDER, (0,)):
+        assert checkpoint_path(block_runs, cell).exists()
+        for setting in ("id", "ood"):
+            rows = list(csv.DictReader(open(rows_path(block_runs, cell, setting))))
+            assert len(rows) == 1
+            r = rows[0]
+            assert (r["method"], r["setting"], r["n_demos"], r["train_seed"]) == \
+                (cell.method, setting, "1", "0")
+            assert int(r["episode_seed"]) == episode_seed(0, "block-insertion", "test", 0)
+    assert bench_main(["report", "--runs", str(block_runs), "--out", str(tmp_path)]) == 0
+    t1 = _csv(tmp_path / "table1_block_insertion.csv")
+    for row in t1[1:]:
+        assert row[1] in ("0.0", "100.0") and row[4] in ("0.0", "100.0")  # ID_1, OOD_1
+        assert row[2:4] == ["", ""] and row[5:] == ["", ""]
+    long = list(csv.DictReader(open(tmp_path / "results_long.csv")))
+    assert {r["note"] for r in long if r["table"] == "block-insertion"} == \
+        {"", "not run: profile smoke trains on 1 demos only"}
+    assert {r["note"] for r in long if r["table"] == "shelf"} == \
+        {"no result rows for this cell in the runs folder"}
+
+
+def test_a_rerun_keeps_finished_stages_and_resumes_a_missing_one(block_runs, capsys):
+    cell = TrainCell("block-insertion", "transporter", 1, 0)
+    ckpt_time = checkpoint_path(block_runs, cell).stat().st_mtime_ns
+    rows_path(block_runs, cell, "ood").unlink()  # as if killed during that evaluation
+    assert bench_main(["run", "--table", "block-insertion", "--profile", "smoke", "--runs",
+                       str(block_runs), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "1 evaluations run, 5 kept from earlier runs" in out
+    assert "evaluate transporter-n1-s0 on block-insertion ood" in out
+    assert "train transporter-n1-s0" not in out  # its checkpoint is kept
+    assert checkpoint_path(block_runs, cell).stat().st_mtime_ns == ckpt_time
+    assert rows_path(block_runs, cell, "ood").exists()
+    assert bench_main(["run", "--table", "block-insertion", "--profile", "smoke", "--runs",
+                       str(block_runs), "--no-progress"]) == 0
+    assert "0 evaluations run, 6 kept" in capsys.readouterr().out
+
+
+def test_an_hours_budget_leaves_stages_for_a_later_run(tmp_path):
+    c = run_table("block-insertion", PROFILES["smoke"], tmp_path, methods=("gt-state",),
+                  hours=1e-9, progress=False)
+    assert c == {"run": 0, "cached": 0, "skipped": 0, "left": 2}
+    assert not list((tmp_path / "rows").rglob("*.csv"))
+
+
+def test_shelf_smoke_run_and_report_fills_table2(tmp_path, capsys):
+    runs = tmp_path / "runs"
+    assert bench_main(["run", "--table", "shelf", "--profile", "smoke", "--runs", str(runs),
+                       "--no-progress"]) == 0
+    assert bench_main(["report", "--runs", str(runs)]) == 0
+    t2 = _csv(runs / "table2_shelf.csv")
+    assert [r[0] for r in t2[1:]] == ["GT-State MLP", "TransporterNet-SE(3)", "Pick2Place"]
+    assert t2[3][1] in ("0.0", "100.0") and t2[3][2] in ("0.0", "100.0")  # Pick2Place ran
+    long = {(r["method"], r["column"]): r
+            for r in csv.DictReader(open(runs / "results_long.csv")) if r["table"] == "shelf"}
+    for (method, _), r in long.items():
+        # a baseline's cell is computed, or says that its training had nothing to learn from
+        assert r["episodes"] == "1" or (method != "pick2place" and r["note"].startswith(
+            "training failed: no successful attempt to learn from")), r
+    for cell in plan("shelf", PROFILES["smoke"], METHOD_ORDER, (0,)):
+        skip = runs / "rows" / "shelf" / cell.method / "limited_workspace.skip.json"
+        assert rows_path(runs, cell, "limited").exists() != skip.exists()
+        if skip.exists():
+            assert json.loads(skip.read_text())["column"] == "limited_workspace"
+
+
+def test_a_reason_is_kept_only_for_cells_without_rows(tmp_path):
+    rows = tmp_path / "rows" / "block-insertion"
+    write_skip(tmp_path, "block-insertion", "gt-state", "ID_1", "training failed: earlier run")
+    (rows / "gt-state" / "id-gt-state-n1-s0.csv").write_text("method\n")  # a later run's rows
+    skip_unplanned(tmp_path, "block-insertion", PROFILES["smoke"], ("pick2place",))
+    assert sorted(p.stem for p in (rows / "gt-state").glob("*.skip.json")) == \
+        ["ID_10.skip", "ID_100.skip", "OOD_1.skip", "OOD_10.skip", "OOD_100.skip"]
+    assert sorted(p.stem for p in (rows / "pick2place").glob("*.skip.json")) == \
+        ["ID_10.skip", "ID_100.skip", "OOD_10.skip", "OOD_100.skip"]
+    assert "left gt-state out" in (rows / "gt-state" / "OOD_1.skip.json").read_text()

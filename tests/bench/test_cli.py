@@ -1,0 +1,132 @@
+"""Console scripts: help, defaults, one-line errors, benchmark smoke runs."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from p2p_bench.cli.main import main as bench_main
+from p2p_data.cli.gen import build_parser, config_from_args
+from p2p_data.cli.gen import main as gen_main
+
+BIN = Path(sys.executable).parent
+
+
+@pytest.mark.parametrize("script,expected", [
+    ("p2p-gen", ["--task", "--n", "--split", "--setting", "--seed", "--out", "--workers",
+                 "--resume", "--overwrite", "--views", "--width", "--height"]),
+    ("p2p-data", ["info", "verify"]),
+    ("p2p-bench", ["render", "perf"]),
+])
+def test_installed_scripts_have_real_help(script, expected):
+    exe = BIN / script
+    assert exe.exists(), f"{script} is not installed in the venv; run scripts/setup.sh"
+    out = subprocess.run([str(exe), "--help"], capture_output=True, text=True, check=True).stdout
+    for flag in expected:
+        assert flag in out
+    parser_help = build_parser().format_help()
+    assert "episode" in parser_help and "(default:" in parser_help
+
+
+def test_cli_defaults_map_to_the_config():
+    args = build_parser().parse_args(["--task", "block-insertion", "--setting", "ood",
+                                      "--split", "test", "--renderer", "tiny"])
+    cfg, opts = config_from_args(args)
+    assert opts.out == Path("datasets/block-insertion-ood-test")
+    assert (cfg.views, cfg.width, cfg.height) == (24, 160, 120)
+    assert cfg.setting == "ood" and cfg.attempts == 1 and cfg.renderer == "tiny"
+    assert opts.workers >= 1 and not opts.resume and not opts.overwrite
+
+
+@pytest.mark.parametrize("argv,match", [
+    (["--n", "0"], "n must be >= 1"),
+    (["--views", "7"], "multiple of the number of elevation rings"),
+    (["--width", "2"], "image size"),
+    (["--task", "shelf", "--setting", "ood"], "is not one of shelf's"),
+    (["--workers", "0"], "workers must be >= 1"),
+])
+def test_bad_generation_arguments_are_one_line_errors(tmp_path, capsys, argv, match):
+    assert gen_main([*argv, "--renderer", "tiny", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("p2p-gen: error:") and match in err and err.count("\n") == 1
+    assert not (tmp_path / "x").exists()
+
+
+def test_unknown_task_exits_non_zero_from_the_installed_script():
+    proc = subprocess.run([str(BIN / "p2p-gen"), "--task", "nope"], capture_output=True,
+                          text=True)
+    assert proc.returncode == 2 and "invalid choice" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_render_benchmark_smoke(capsys):
+    assert bench_main(["render", "--resolutions", "32x24", "160x120", "--views", "2",
+                       "--renderers", "tiny", "--repeats", "1"]) == 0
+    out = capsys.readouterr().out
+    lines = out.strip().splitlines()
+    assert lines[0].split()[:3] == ["renderer", "resolution", "ms/view"]
+    assert any("160x120" in line and line.split()[3] == "1.00" for line in lines[1:])
+
+
+def test_asset_benchmark_smoke():
+    from p2p_bench.micro.assets import AssetBenchConfig, format_asset_timings, run_asset_bench
+    from p2p_data.assets.meshes import DecompositionConfig
+
+    cfg = AssetBenchConfig(n=1, families=("ycb-like",), decomposition=DecompositionConfig(
+        max_convex_hull=2, preprocess_resolution=20))
+    rows = run_asset_bench(cfg)
+    assert rows[0].n == 1 and rows[0].parts >= 1 and rows[0].decompose_s > 0
+    assert format_asset_timings(rows).splitlines()[1].startswith("ycb-like")
+
+
+def test_bench_tasks_prints_the_phase_split(capsys, monkeypatch, tmp_path):
+    monkeypatch.setenv("P2P_CACHE_DIR", str(tmp_path))
+    assert bench_main(["tasks", "--episodes", "1", "--attempts", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "settle s" in out and "render s" in out and "attempts s" in out
+    lines = {line.split()[0]: line.split() for line in out.splitlines()[1:]}
+    assert set(lines) == {"shelf", "block-insertion"}
+    assert lines["block-insertion"][-1] == "1/1"  # the oracle's attempt succeeds
+
+
+def test_bench_perf_smoke(capsys):
+    assert bench_main(["perf", "--task", "block-insertion", "--n", "2", "--epochs", "1",
+                       "--loader-workers", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "speed-up" in out and "per episode on disk" in out
+    assert "EpisodeDataset, DataLoader(0 workers)" in out
+
+
+def test_bench_shell_train_then_eval_smoke(capsys, tmp_path):
+    ckpt = tmp_path / "shell.pt"
+    assert bench_main(["train-shell", "--objects", "2", "--views", "1", "--steps", "3",
+                       "--batch", "2", "--out", str(ckpt)]) == 0
+    assert "trained on 2 shells of 2 synthetic objects" in capsys.readouterr().out
+    assert bench_main(["eval-shell", "--checkpoint", str(ckpt), "--objects", "2",
+                       "--views", "1"]) == 0
+    rows = {line.split()[0] for line in capsys.readouterr().out.splitlines()[2:]}
+    assert rows == {"unet", "entry", "mean-thickness"}
+    assert bench_main(["eval-shell", "--checkpoint", str(tmp_path / "none.pt")]) == 2
+
+
+def test_bench_grasps_smoke(capsys):
+    assert bench_main(["grasps", "--objects", "1", "--per-object", "1"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0].split()[:3] == ["set", "objects", "trials"]
+    assert {line.split()[0] for line in out.splitlines()[1:3]} == {"synthetic", "ycb-like"}
+
+
+def test_bench_scenes_smoke(capsys):
+    assert bench_main(["scenes", "--episodes", "1", "--backends", "tsdf"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split()[:2] == ["task", "backend"]
+    rows = {tuple(line.split()[:2]) for line in lines[1:] if line[:1].isalpha()}
+    assert rows == {("shelf", "tsdf"), ("block-insertion", "tsdf")}
+
+
+def test_bench_latency_smoke(capsys):
+    assert bench_main(["latency", "--views", "2", "--orientations", "3"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("scoring 2 views x 3 orientations (6 maps)")
+    assert "object encoder" in out and "peak RSS" in out

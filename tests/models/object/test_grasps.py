@@ -1,0 +1,76 @@
+"""Grasps on a reconstructed shell: antipodal on a box's opposite faces, collision-free."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from p2p_data.camera import Intrinsics, look_at
+from p2p_data.geometry import invert_transform, make_transform, rotation_angle
+from p2p_data.sim.gripper import MAX_OPENING
+from p2p_models.object.grasps import GraspConfig, sample_grasps
+from p2p_models.object.shell import render_shell
+
+HALF = np.array([0.03, 0.02, 0.05])  # a 6 x 4 x 10 cm box standing on the floor
+T_BOX = make_transform(translation=(0.1, 0.0, HALF[2]))
+INTR = Intrinsics.from_fov(160, 120, 55.0)
+CAM = look_at((0.1, -0.15, 0.37), (0.1, 0.0, 0.05))
+
+
+@pytest.fixture(scope="module")
+def grasps():
+    mesh = trimesh.creation.box(2 * HALF).apply_transform(T_BOX)
+    shell = render_shell(mesh, INTR, CAM)
+    return sample_grasps(shell, 0.0, np.random.default_rng(0), GraspConfig(k=24))
+
+
+def test_box_grasps_close_on_opposite_faces_with_antipodal_normals(grasps):
+    assert len(grasps) >= 10
+    for g in grasps:
+        local = invert_transform(T_BOX) @ g.T_world_G
+        y = local[:3, 1]
+        axis = int(np.argmax(np.abs(y)))
+        assert axis in (0, 1), "no finger can go under a box standing on the floor"
+        assert abs(y[axis]) > np.cos(np.radians(10))  # closing along a face normal
+        assert g.width == pytest.approx(2 * HALF[axis], abs=0.004)
+        contacts = (g.contacts - T_BOX[:3, 3]) @ T_BOX[:3, :3]
+        # each contact on a face, the two faces opposite, the TCP between them
+        assert np.allclose(np.abs(contacts[:, axis]), HALF[axis], atol=0.004)
+        assert contacts[0, axis] * contacts[1, axis] < 0
+        assert np.all(np.abs(contacts) <= HALF + 0.004)
+        mid = contacts.mean(axis=0)
+        offset = local[:3, 3] - mid
+        assert np.linalg.norm(offset - (offset @ local[:3, 2]) * local[:3, 2]) < 1e-6
+
+
+def test_grasps_clear_the_floor_and_fit_the_gripper(grasps):
+    for g in grasps:
+        assert g.width <= MAX_OPENING
+        # the fingertips (10 mm past the TCP along z) stay above the floor
+        tips = g.T_world_G[:3, 3] + 0.010 * g.T_world_G[:3, 2]
+        assert tips[2] > 0.0
+
+
+def test_grasps_are_diverse_and_best_first(grasps):
+    scores = [g.score for g in grasps]
+    assert scores == sorted(scores, reverse=True) and 0 < scores[-1] <= scores[0] <= 1
+    for i, a in enumerate(grasps):
+        for b in grasps[:i]:
+            far = np.linalg.norm(a.T_world_G[:3, 3] - b.T_world_G[:3, 3]) >= 0.01
+            turned = np.degrees(rotation_angle(a.T_world_G[:3, :3], b.T_world_G[:3, :3])) >= 20
+            assert far or turned
+
+
+def test_a_box_wider_than_the_opening_has_no_grasp():
+    wide = trimesh.creation.box((0.12, 0.12, 0.03)).apply_transform(
+        make_transform(translation=(0.1, 0.0, 0.015)))
+    shell = render_shell(wide, INTR, CAM)
+    assert sample_grasps(shell, 0.0, np.random.default_rng(0)) == []
+
+
+def test_shell_grasps_lift_objects_in_the_simulator():
+    from p2p_bench.micro.grasps import GraspBenchConfig, run_grasp_bench
+
+    rows = run_grasp_bench(GraspBenchConfig(objects=3, per_object=2), progress=False)
+    for r in rows:
+        assert r.trials >= 2, r
+        assert r.lifted >= 0.75 * r.trials, r  # the full benchmark measures >= 90 %

@@ -1,0 +1,108 @@
+"""Shells: the oracle on analytic shapes, the data, the UNet and its checkpoints."""
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from p2p_data.camera import Intrinsics, look_at
+from p2p_data.errors import UserError
+from p2p_models.object.shell import OracleShell, Shell, reconstruct, render_shell
+from p2p_models.object.shell_data import ShellDataConfig, crop, crop_window, make_samples, uncrop
+from p2p_models.object.shell_net import (
+    LearnedShell,
+    ShellNetConfig,
+    ShellTrainConfig,
+    ShellUNet,
+    load_checkpoint,
+    save_checkpoint,
+    train_shell,
+)
+from p2p_models.object.tsdf import shell_tsdf
+
+INTR = Intrinsics.from_fov(160, 120, 55.0)
+
+
+def test_oracle_exit_depth_of_a_box_seen_face_on():
+    box = trimesh.creation.box((0.06, 0.06, 0.04))  # top face at z = 0.02, bottom at -0.02
+    cam = look_at((0.0, 0.0, 0.40), (0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0))
+    shell = render_shell(box, INTR, cam)
+    centre = shell.mask[55:65, 75:85]
+    assert centre.all()
+    assert np.allclose(shell.entry[55:65, 75:85], 0.38, atol=1e-5)
+    assert np.allclose(shell.exit[55:65, 75:85], 0.42, atol=1e-5)
+    # the same through the predictor interface, from the entry depth and the mask
+    again = reconstruct(OracleShell(box, cam), shell.entry, shell.mask, INTR, cam)
+    assert np.allclose(again.exit, shell.exit, atol=1e-6)
+    assert (again.exit[~shell.mask] == 0).all()
+
+
+def test_oracle_exit_of_a_sphere_matches_its_far_side():
+    r, dist = 0.04, 0.35
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=r)
+    cam = look_at((0.0, -dist, 0.0), (0.0, 0.0, 0.0))
+    shell = render_shell(sphere, INTR, cam)
+    front, back = shell.points()
+    # every exit point lies on the sphere (within the mesh's facet error)
+    centre = np.array([0.0, 0.0, dist])
+    assert np.abs(np.linalg.norm(back - centre, axis=1) - r).max() < 1e-3
+    assert np.abs(np.linalg.norm(front - centre, axis=1) - r).max() < 1e-3
+
+
+def test_crop_and_uncrop_invert_within_the_image():
+    img = np.arange(120 * 160, dtype=np.float32).reshape(120, 160)
+    mask = np.zeros((120, 160), bool)
+    mask[2:20, 140:159] = True  # near a corner: the window sticks out of the image
+    tl = crop_window(mask, 32)
+    window = crop(img, tl, 32)
+    back = uncrop(window, tl, img.shape)
+    assert np.array_equal(back[mask], img[mask])
+
+
+@pytest.fixture(scope="module")
+def tiny_samples():
+    return make_samples(ShellDataConfig(objects=3, views=2, crop=64))
+
+
+def test_samples_are_exact_shells(tiny_samples):
+    s = tiny_samples
+    assert s.entry.shape == (6, 64, 64) and len(s.names) == 6
+    assert (s.exit[s.mask] >= s.entry[s.mask]).all() and (s.entry[~s.mask] == 0).all()
+    again = make_samples(ShellDataConfig(objects=3, views=2, crop=64))
+    assert again.entry.tobytes() == s.entry.tobytes()  # same seed, same bytes
+
+
+def test_unet_shapes_and_non_negative_thickness():
+    net = ShellUNet(ShellNetConfig(width=4, levels=2))
+    out = net(torch.randn(2, 2, 64, 64))
+    assert out.shape == (2, 1, 64, 64) and (out >= 0).all()
+
+
+def test_training_overfits_and_the_checkpoint_round_trips(tiny_samples, tmp_path):
+    cfg = ShellTrainConfig(steps=80, batch=6, lr=5e-3, net=ShellNetConfig(width=8, levels=2),
+                           data=ShellDataConfig(objects=3, views=2, crop=64))
+    net, losses = train_shell(tiny_samples, cfg, progress=False)
+    assert np.mean(losses[-10:]) < 0.5 * np.mean(losses[:10])
+    path = tmp_path / "shell.pt"
+    save_checkpoint(path, net, cfg, losses, tiny_samples, 1.0)
+    back, back_cfg, ckpt = load_checkpoint(path)
+    assert back_cfg == cfg and ckpt["train_objects"] == sorted(set(tiny_samples.names))
+    x = torch.randn(1, 2, 64, 64)
+    with torch.no_grad():
+        assert torch.equal(net(x), back(x))
+    learned = LearnedShell.from_checkpoint(path)
+    e, m = tiny_samples.entry[0], tiny_samples.mask[0]
+    exit_ = learned.predict_exit(e, m, tiny_samples.intrinsics(0))
+    assert (exit_[m] >= e[m]).all() and (exit_[~m] == 0).all()
+    # the learned shell feeds the same TSDF code as the oracle's
+    shell = Shell(e, exit_, m, tiny_samples.intrinsics(0), np.eye(4))
+    tsdf = shell_tsdf(shell)
+    assert tsdf.values.shape == (32, 32, 32) and (tsdf.values < 0).sum() > 0
+
+
+def test_bad_checkpoints_are_clear_errors(tmp_path):
+    with pytest.raises(UserError, match="train-shell"):
+        load_checkpoint(tmp_path / "missing.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(UserError, match="not a readable checkpoint"):
+        load_checkpoint(tmp_path / "junk.pt")

@@ -1,0 +1,84 @@
+"""Object TSDF from shells: zero level on analytic shapes, and rotation by grid_sample."""
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from p2p_data.camera import Intrinsics, look_at
+from p2p_data.geometry import invert_transform, make_transform, random_rotation
+from p2p_models.object.shell import render_shell
+from p2p_models.object.tsdf import TSDFConfig, rotate_tsdf, shell_tsdf, voxel_centres
+
+INTR = Intrinsics.from_fov(160, 120, 55.0)
+CAM = look_at((0.0, -0.15, 0.35), (0.0, 0.0, 0.0))
+
+
+def _true_sdf(mesh, points):
+    """Signed distance (m, negative inside) of points to a watertight mesh (open3d)."""
+    import open3d as o3d
+
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, np.float32)),
+                        o3d.core.Tensor(np.asarray(mesh.faces, np.uint32)))
+    return scene.compute_signed_distance(o3d.core.Tensor(points.astype(np.float32))).numpy()
+
+
+def _in_camera_world_points(tsdf):
+    pts_O = voxel_centres(tsdf.config).reshape(-1, 3)
+    T_world_O = CAM @ tsdf.T_cam_O
+    return pts_O @ T_world_O[:3, :3].T + T_world_O[:3, 3]
+
+
+@pytest.mark.parametrize("mesh", [
+    trimesh.creation.box((0.08, 0.05, 0.12)),
+    trimesh.creation.cylinder(radius=0.03, height=0.1, sections=64),
+], ids=["box", "cylinder"])
+def test_oracle_shell_tsdf_zero_level_is_within_a_voxel(mesh):
+    mesh = mesh.copy().apply_transform(make_transform(random_rotation(np.random.default_rng(3))))
+    shell = render_shell(mesh, INTR, CAM)
+    tsdf = shell_tsdf(shell, TSDFConfig())
+    sdf = _true_sdf(mesh, _in_camera_world_points(tsdf))
+    values = tsdf.values.reshape(-1)
+    wrong_side = np.sign(values) != np.sign(sdf)
+    assert np.abs(sdf[wrong_side]).max(initial=0.0) <= tsdf.config.voxel_size
+    # voxels the TSDF puts on the surface are near the true surface
+    near = np.abs(values) < 0.5 / tsdf.config.truncation_voxels
+    assert near.sum() > 50
+    assert np.abs(sdf[near]).max() <= tsdf.config.voxel_size
+    # far from the surface the truncated values agree with the true distances
+    far = np.abs(sdf) > tsdf.config.truncation + tsdf.config.voxel_size
+    assert np.all(np.sign(values[far]) == np.sign(sdf[far]))
+
+
+def test_rotated_tsdf_matches_the_rotated_object():
+    mesh = trimesh.creation.box((0.09, 0.04, 0.06))
+    cfg = TSDFConfig()
+    shell = render_shell(mesh, INTR, CAM)
+    tsdf = shell_tsdf(shell, cfg)
+    R = random_rotation(np.random.default_rng(7))
+    out = rotate_tsdf(torch.from_numpy(tsdf.values), torch.from_numpy(R).float())[0].numpy()
+    # the object turned by R about the volume centre, in the volume's (camera) axes
+    T_world_O = CAM @ tsdf.T_cam_O
+    turned = mesh.copy().apply_transform(invert_transform(T_world_O))
+    turned.apply_transform(make_transform(R))
+    sdf = _true_sdf(turned, voxel_centres(cfg).reshape(-1, 3))
+    values = out.reshape(-1)
+    wrong_side = np.sign(values) != np.sign(sdf)
+    assert wrong_side.mean() < 0.01
+    assert np.abs(sdf[wrong_side]).max(initial=0.0) <= cfg.voxel_size  # within a voxel
+
+
+def test_rotation_batches_and_identity():
+    vol = torch.rand(16, 16, 16) * 2 - 1
+    eye = torch.eye(3).expand(3, 3, 3)
+    out = rotate_tsdf(vol, eye)
+    assert out.shape == (3, 16, 16, 16)
+    assert torch.allclose(out[1], vol, atol=1e-5)
+    # a quarter turn about z maps the +x neighbour of the centre to +y
+    vol = torch.ones(9, 9, 9)
+    vol[4, 4, 6] = -1.0  # (z, y, x): a point at +x
+    Rz = torch.tensor([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    out = rotate_tsdf(vol, Rz)[0]
+    assert out[4, 6, 4] == pytest.approx(-1.0, abs=1e-5)  # now at +y
+    assert out[0, 0, 0] == pytest.approx(1.0)  # outside stays outside

@@ -1,0 +1,135 @@
+"""The affordance model: overfits a labelled placement, is shift-equivariant, and tells
+orientations apart where only one fits."""
+
+import numpy as np
+import pytest
+import torch
+
+from p2p_models.object.tsdf import rotate_tsdf
+from p2p_models.pick2place.affordance import (
+    AffordanceConfig,
+    AffordanceModel,
+    pixel_loss,
+    view_inputs,
+)
+
+H, W = 120, 160
+
+
+def _fit(model, depth, tsdfs, labels, steps, lr=3e-3):
+    """Train on (orientation index, pixel) labels of one view; returns the last loss. On one
+    thread: these few-step fits are chaotic, and a different summation order (2 threads)
+    can change where they end up."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return _steps(model, depth, tsdfs, labels, steps, lr)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _steps(model, depth, tsdfs, labels, steps, lr):
+    opt = torch.optim.Adam(model.parameters(), lr=lr)
+    for _ in range(steps):
+        logits = model.scores(depth, tsdfs)
+        loss = sum(pixel_loss(logits, 0, o, uv) for o, uv in labels)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return float(loss.detach())
+
+
+def _argmax(scores):
+    i = int(scores.argmax())
+    return i % scores.shape[-1], i // scores.shape[-1]
+
+
+@pytest.fixture(scope="module")
+def overfitted():
+    with torch.random.fork_rng():
+        torch.manual_seed(0)
+        model = AffordanceModel()
+    depth = torch.full((1, H, W), 0.6)
+    depth[0, 48:72, 68:104] = 0.55  # a raised block on a flat support
+    tsdf = torch.ones(1, 32, 32, 32)
+    tsdf[0, 12:20, 12:20, 12:20] = -1.0  # a cube
+    _fit(model, depth, tsdf, [(0, (86, 60))], steps=250)
+    return model, depth, tsdf
+
+
+def test_overfits_one_scene_and_object_within_two_pixels(overfitted):
+    model, depth, tsdf = overfitted
+    with torch.no_grad():
+        u, v = _argmax(model.scores(depth, tsdf)[0, 0])
+    assert abs(u - 86) <= 2 and abs(v - 60) <= 2
+
+
+def test_a_shifted_view_shifts_the_argmax_by_as_much(overfitted):
+    model, depth, tsdf = overfitted
+    with torch.no_grad():
+        u, v = _argmax(model.scores(depth, tsdf)[0, 0])
+        shifted = torch.roll(depth, shifts=(8, -12), dims=(1, 2))  # multiples of the stride
+        u2, v2 = _argmax(model.scores(shifted, tsdf)[0, 0])
+    assert (u2 - u, v2 - v) == (-12, 8)
+
+
+def test_the_orientation_decides_where_a_bar_fits():
+    """Two slots, one along x and one along y; a bar fits the first only when it lies along
+    x and the second only when turned 90 degrees (``R_object`` about the view axis)."""
+    with torch.random.fork_rng():
+        torch.manual_seed(1)
+        model = AffordanceModel(AffordanceConfig())
+    depth = torch.full((1, H, W), 0.60)
+    depth[0, 56:64, 20:64] = 0.64  # slot along x, left
+    depth[0, 30:90, 116:124] = 0.64  # slot along y, right
+    bar = torch.ones(32, 32, 32)
+    bar[12:20, 14:18, 6:26] = -1.0  # (z, y, x): long along x
+    quarter = torch.tensor([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    tsdfs = rotate_tsdf(bar, torch.stack([torch.eye(3), quarter]))
+    labels = [(0, (42, 60)), (1, (120, 60))]
+    _fit(model, depth, tsdfs, labels, steps=300)
+    with torch.no_grad():
+        s = model.scores(depth, tsdfs)
+    (u0, _), (u1, _) = _argmax(s[0, 0]), _argmax(s[0, 1])
+    assert u0 < 80 < u1  # along x: the left slot; turned: the right one
+    # and each orientation scores its own slot above the other orientation's
+    assert s[0, 0, 60, 42] > s[0, 1, 60, 42] and s[0, 1, 60, 120] > s[0, 0, 60, 120]
+    # the model matches shapes, not places: swap the slots and the choices swap with them
+    swapped = torch.full((1, H, W), 0.60)
+    swapped[0, 30:90, 36:44] = 0.64  # slot along y, now left
+    swapped[0, 56:64, 96:140] = 0.64  # slot along x, now right
+    with torch.no_grad():
+        s = model.scores(swapped, tsdfs)
+    (u0, _), (u1, _) = _argmax(s[0, 0]), _argmax(s[0, 1])
+    assert u1 < 80 < u0
+
+
+def test_view_inputs_mark_valid_pixels_and_centre_depth():
+    depth = torch.tensor([[[0.0, 1.0], [1.2, 1.1]]])
+    x = view_inputs(depth, 0.1)
+    assert torch.equal(x[0, 0], torch.tensor([[0.0, 1.0], [1.0, 1.0]]))
+    assert x[0, 1, 1, 1] == pytest.approx(0.0) and x[0, 1, 0, 0] == 0.0
+
+
+def test_scores_pair_every_view_with_every_orientation():
+    model = AffordanceModel().eval()
+    with torch.no_grad():
+        out = model.scores(torch.rand(3, 48, 64) + 0.5, torch.rand(5, 32, 32, 32))
+    assert out.shape == (3, 5, 48, 64) and np.isfinite(out.numpy()).all()
+
+
+def test_a_decoder_pushed_all_negative_still_learns():
+    """The collapse seen in a 1-demo run: every hidden decoder channel negative everywhere.
+    With a plain ReLU the map is then constant and no layer gets a gradient; the model must
+    keep a gradient, so that training can walk back out."""
+    with torch.random.fork_rng():
+        torch.manual_seed(0)
+        model = AffordanceModel()
+    with torch.no_grad():
+        model.decoder[0].bias.fill_(-1e3)
+    depth = torch.full((1, H, W), 0.6)
+    depth[0, 48:72, 68:104] = 0.55
+    logits = model.scores(depth, torch.rand(1, 32, 32, 32))
+    pixel_loss(logits, 0, 0, (86, 60)).backward()
+    for name, p in (("view", model.view.net[0][0].weight), ("decoder", model.decoder[0].weight)):
+        assert float(p.grad.abs().max()) > 0, f"no gradient reaches the {name} layer"

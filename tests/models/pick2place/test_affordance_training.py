@@ -1,0 +1,81 @@
+"""The affordance training loop: demonstrations rank their label first; attempts score one
+pixel; the same Generator gives the same run."""
+
+import numpy as np
+import pytest
+import torch
+
+from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
+from p2p_models.pick2place.training import (
+    AffordanceTrainConfig,
+    MapSample,
+    sample_loss,
+    train_affordance,
+)
+
+CFG = AffordanceConfig(view_channels=8, object_channels=8, kernels=2, tsdf_resolution=16)
+
+
+def _scene(pit_uv, h=32, w=40):
+    """A floor 0.6 m away with a 6 x 6 px pit 5 cm deep whose corner is at ``pit_uv``."""
+    d = np.full((h, w), 0.6, np.float32)
+    u, v = pit_uv
+    d[v:v + 6, u:u + 6] = 0.65
+    return torch.from_numpy(d)
+
+
+def _volume(seed):
+    g = torch.Generator().manual_seed(seed)
+    return torch.rand(16, 16, 16, generator=g) * 2 - 1
+
+
+def _demo(pit_uv, vol_seed, neg_seeds=(7, 8)):
+    depth = _scene(pit_uv)
+    negs = torch.stack([_volume(s) for s in neg_seeds])
+    return MapSample(depth, _volume(vol_seed), (pit_uv[0] + 3, pit_uv[1] + 3), 1.0, True,
+                     negs, torch.stack([_scene((2, 2))]))
+
+
+def _model():
+    with torch.random.fork_rng():
+        torch.manual_seed(0)
+        return AffordanceModel(CFG)
+
+
+def test_demonstrations_are_ranked_first_over_their_negatives():
+    buffer = [_demo((8, 10), 1), _demo((25, 18), 1)]
+    model = _model()
+    losses = train_affordance(model, buffer, AffordanceTrainConfig(steps=150, batch=2,
+                                                                   lr=3e-3,
+                                                                   roll_augment=False),
+                              np.random.default_rng(0))
+    assert np.mean(losses[-10:]) < 0.3 * np.mean(losses[:10])
+    with torch.no_grad():
+        for s in buffer:
+            maps = model.scores(s.depth[None], torch.cat([s.volume[None], s.neg_volumes]))[0]
+            y, x = divmod(int(maps[0].argmax()), maps.shape[-1])
+            assert abs(x - s.uv[0]) <= 2 and abs(y - s.uv[1]) <= 2
+            assert maps[0].max() > maps[1:].max()  # wrong orientations rank below
+
+
+def test_an_attempt_is_the_cross_entropy_of_its_pixel_alone():
+    model = _model()
+    s = MapSample(_scene((8, 10)), _volume(1), (11, 13), 0.0, False, torch.zeros(0, 16, 16, 16),
+                  torch.zeros(0, 32, 40))
+    logit = model.scores(s.depth[None], s.volume[None])[0, 0, 13, 11]
+    expected = torch.nn.functional.softplus(logit)  # BCE with target 0
+    assert sample_loss(model, s).item() == pytest.approx(expected.item(), rel=1e-5)
+
+
+def test_the_same_generator_gives_the_same_run():
+    runs = []
+    for _ in range(2):
+        runs.append(train_affordance(_model(), [_demo((8, 10), 1)],
+                                     AffordanceTrainConfig(steps=3, batch=2),
+                                     np.random.default_rng(4)))
+    assert runs[0] == runs[1]
+
+
+def test_an_empty_buffer_is_a_clear_error():
+    with pytest.raises(ValueError, match="no training samples"):
+        train_affordance(_model(), [], AffordanceTrainConfig(steps=1), np.random.default_rng(0))

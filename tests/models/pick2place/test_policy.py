@@ -1,0 +1,89 @@
+"""The policy's ranking: the map's peak becomes the placement, constraints pick the next."""
+
+import numpy as np
+import torch
+import trimesh
+
+from p2p_data.camera import Intrinsics, look_at
+from p2p_data.sim.gripper import insertion_rotation
+from p2p_models.object.grasps import GraspConfig, sample_grasps
+from p2p_models.object.shell import render_shell
+from p2p_models.object.tsdf import shell_tsdf
+from p2p_models.pick2place.affordance import AffordanceModel
+from p2p_models.pick2place.conversion import object_rotation
+from p2p_models.pick2place.policy import best_feasible, grasp_tsdfs, rank_placements
+from p2p_models.scene.views import insertion_directions, view_pose
+
+INTR = Intrinsics.from_fov(40, 30, 60.0)
+
+
+class PeakModel(AffordanceModel):
+    """Scores with known peaks: map (view 1, grasp 2) is highest at (u, v) = (30, 10), and
+    map (view 0, grasp 0) second at (5, 20)."""
+
+    offset = 0  # index of the first view passed, when views come in chunks
+
+    def scores(self, depth, tsdfs=None, kernels=None):
+        n = (kernels if kernels is not None else tsdfs).shape[0]
+        s = torch.zeros(depth.shape[0], n, *depth.shape[1:])
+        for v, g, y, x, val in ((1, 2, 10, 30, 5.0), (0, 0, 20, 5, 4.0)):
+            if 0 <= v - self.offset < depth.shape[0]:
+                s[v - self.offset, g, y, x] = val
+        self.offset = (self.offset + depth.shape[0]) % 3
+        return s
+
+
+def _episode():
+    box = trimesh.creation.box((0.05, 0.04, 0.08)).apply_transform(
+        np.array([[1, 0, 0, 0.5], [0, 1, 0, 0.0], [0, 0, 1, 0.04], [0, 0, 0, 1.0]]))
+    cam = look_at((0.5, -0.15, 0.37), (0.5, 0.0, 0.04))
+    shell = render_shell(box, Intrinsics.from_fov(160, 120, 55.0), cam)
+    grasps = sample_grasps(shell, 0.0, np.random.default_rng(0), GraspConfig(k=4))
+    dirs = insertion_directions((0.0, 1.0, 0.0), 30.0, 3, max_z=0.0)
+    views = np.stack([view_pose((0.0, 0.3, 0.5), d, 0.6) for d in dirs])
+    depths = np.full((3, 30, 40), 0.6, np.float32)
+    return shell_tsdf(shell), grasps, cam, views, depths
+
+
+def test_the_top_placement_is_the_maps_peak_converted():
+    tsdf, grasps, cam, views, depths = _episode()
+    ranked = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=5)
+    best = ranked[0]
+    assert (best.view, best.grasp, best.uv) == (1, 2, (30, 10))
+    assert np.allclose(best.T_pick, grasps[2].T_world_G)
+    assert np.allclose(best.T_place[:3, :3], insertion_rotation(best.a_insert))
+    assert np.allclose(best.a_insert, views[1][:3, 2])
+    assert np.allclose(best.R_object, object_rotation(best.T_pick[:3, :3],
+                                                      best.T_place[:3, :3]))
+    assert [p.score for p in ranked] == sorted((p.score for p in ranked), reverse=True)
+
+
+def test_constraints_take_the_best_feasible_placement():
+    tsdf, grasps, cam, views, depths = _episode()
+    ranked = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=5)
+    chosen = best_feasible(ranked, lambda p: p.view != 1)
+    assert (chosen.view, chosen.grasp, chosen.uv) == (0, 0, (5, 20))
+    assert best_feasible(ranked, lambda p: False) is None
+
+
+def test_pixels_without_depth_are_never_placements():
+    tsdf, grasps, cam, views, depths = _episode()
+    depths[1, 10, 30] = 0.0  # the peak's pixel sees nothing
+    ranked = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=3)
+    assert (ranked[0].view, ranked[0].uv) == (0, (5, 20))
+
+
+def test_each_grasp_rotates_the_tsdf_once():
+    tsdf, grasps, cam, _, _ = _episode()
+    rotated = grasp_tsdfs(tsdf, grasps, cam[:3, :3])
+    assert rotated.shape == (len(grasps), 32, 32, 32)
+    assert (rotated < 0).sum() > 0
+
+
+def test_scoring_views_in_chunks_ranks_as_all_at_once():
+    tsdf, grasps, cam, views, depths = _episode()
+    whole = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=2)
+    chunked = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=2,
+                              chunk=1)
+    assert [(p.view, p.grasp, p.uv, p.score) for p in whole] == \
+        [(p.view, p.grasp, p.uv, p.score) for p in chunked]
