@@ -38,11 +38,11 @@ from p2p_data.sim.workspace import Workspace
 from p2p_data.sim.world import SimEnv
 from p2p_data.tasks import TaskConfig, build_scene, run_attempt
 from p2p_data.tasks.agent_input import AgentInput, from_scene
+from p2p_models.object.conversion import object_rotation, place_from_pixel
 from p2p_models.object.shell import ShellPredictor
 from p2p_models.object.tsdf import ObjectTooLarge
 from p2p_models.pick2place.affordance import AffordanceModel
 from p2p_models.pick2place.candidates import CandidateConfig, Candidates, make_candidates
-from p2p_models.pick2place.conversion import object_rotation, place_from_pixel
 from p2p_models.pick2place.labels import CLEARANCE, demo_labels
 from p2p_models.pick2place.policy import Placement, best_feasible, rank_placements
 

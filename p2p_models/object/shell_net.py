@@ -28,7 +28,7 @@ from tqdm import tqdm
 from p2p_data.camera import Intrinsics
 from p2p_data.config import from_dict, require, to_dict
 from p2p_data.version import package_version
-from p2p_models.checkpoints import read_checkpoint
+from p2p_models.checkpoint_file import read_checkpoint
 from p2p_models.object.shell_data import (
     DEPTH_SCALE,
     ShellDataConfig,

@@ -1,10 +1,10 @@
 """Labels for the affordance model: which map, which pixel, from a demo or an attempt.
 
 A label names a placement in the policy's own action space
-(:mod:`p2p_models.pick2place.conversion`):
+(:mod:`p2p_models.object.conversion`):
 a grasp ``T_pick``, an insertion direction ``d`` (whose view renders the scene), and the
 pixel ``(u, v)`` of that view whose placement
-(:func:`p2p_models.pick2place.conversion.place_from_pixel`)
+(:func:`p2p_models.object.conversion.place_from_pixel`)
 comes nearest the labelled one, with a ``reward`` (1: a placement to score high; 0: one to
 score low).
 
@@ -32,9 +32,9 @@ import torch
 from p2p_data.camera import Intrinsics
 from p2p_data.geometry import invert_transform, rotation_angle
 from p2p_data.sim.gripper import insertion_rotation
+from p2p_models.object.conversion import forward_extent, tsdf_rotation
 from p2p_models.object.tsdf import rotate_tsdf
 from p2p_models.pick2place.candidates import Candidates
-from p2p_models.pick2place.conversion import forward_extent, tsdf_rotation
 
 CLEARANCE = 0.005
 """Gap (m) along the insertion direction between the object and the pixel's scene point
@@ -61,7 +61,7 @@ def placed_centres(depth: np.ndarray, intr: Intrinsics, T_world_V: np.ndarray,
                    back_off: float) -> tuple[np.ndarray, np.ndarray]:
     """Pixels (N, 2) (u, v) with depth and the volume centres (N, 3) (m, world) their
     placements put the object at, ``back_off`` m behind each pixel's scene point along the
-    view's axis (:func:`p2p_models.pick2place.conversion.place_from_pixel`)."""
+    view's axis (:func:`p2p_models.object.conversion.place_from_pixel`)."""
     v, u = np.nonzero(depth > 0)
     z = depth[v, u]
     rays = np.stack([(u - intr.cx) / intr.fx * z, (v - intr.cy) / intr.fy * z, z], axis=1)

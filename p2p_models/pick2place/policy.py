@@ -3,7 +3,7 @@
 For an episode: K grasps on the object's shell (:mod:`p2p_models.object.grasps`), the object's TSDF
 (:mod:`p2p_models.object.tsdf`, in the object view's camera axes) and V insertion views (depth
 rendered along each direction ``d``, :mod:`p2p_models.scene.views`). Each grasp fixes how the
-object looks in every insertion view (:func:`p2p_models.pick2place.conversion.tsdf_rotation`), so
+object looks in every insertion view (:func:`p2p_models.object.conversion.tsdf_rotation`), so
 the
 TSDF is rotated and encoded once per grasp and each view once; the model scores all V x K
 pairs at once, and every pixel of every map is a candidate placement ``(u, v, R_object,
@@ -24,10 +24,10 @@ import numpy as np
 import torch
 
 from p2p_data.camera import Intrinsics
+from p2p_models.object.conversion import M_GV, object_rotation, place_from_pixel, tsdf_rotation
 from p2p_models.object.grasps import Grasp
 from p2p_models.object.tsdf import ObjectTSDF, rotate_tsdf
 from p2p_models.pick2place.affordance import AffordanceModel
-from p2p_models.pick2place.conversion import M_GV, object_rotation, place_from_pixel, tsdf_rotation
 
 
 @dataclass(frozen=True, eq=False)

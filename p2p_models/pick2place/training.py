@@ -39,10 +39,10 @@ import torch
 from torch import nn
 
 from p2p_data.config import require
+from p2p_models.object.conversion import tsdf_rotation
 from p2p_models.object.tsdf import rotate_tsdf
 from p2p_models.pick2place.affordance import AffordanceModel, pixel_loss
 from p2p_models.pick2place.candidates import Candidates
-from p2p_models.pick2place.conversion import tsdf_rotation
 from p2p_models.pick2place.data_parallel import batch_loss, current_world, mean_over_ranks
 from p2p_models.pick2place.labels import PlaceLabel, orientation_error
 

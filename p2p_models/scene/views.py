@@ -4,9 +4,9 @@ For a target with an opening, insertion directions ``d`` lie in a cone of half a
 ``half_angle_deg`` around the opening's inward axis (shelf: +y, into the shelf, kept level or
 downward; block insertion: into the fixture's slot). Each direction gets a view camera
 (:func:`view_pose`): backed off ``distance`` m from the target centre along ``-d``, looking
-along ``d`` with world +Z up (:func:`p2p_models.pick2place.conversion.view_rotation`), so the view's
+along ``d`` with world +Z up (:func:`p2p_models.object.conversion.view_rotation`), so the view's
 optical axis is the insertion direction and a pixel ``(u, v)`` with its rendered depth is a
-placement position (:func:`p2p_models.pick2place.conversion.place_from_pixel`).
+placement position (:func:`p2p_models.object.conversion.place_from_pixel`).
 
 Directions: :func:`insertion_directions` gives ``n`` of them, deterministic by default (a
 Fibonacci spiral covering the cone evenly, the axis first) or uniform in the cone from a
@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from p2p_data.geometry import make_transform
-from p2p_models.pick2place.conversion import view_rotation
+from p2p_models.object.conversion import view_rotation
 
 
 def _basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

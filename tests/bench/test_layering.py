@@ -43,7 +43,18 @@ def _imports(name: str, path: Path) -> set[str]:
     return {m for m in found if m.split(".")[0] in PACKAGES and m != name}
 
 
-GRAPH = {n: {m for m in _imports(n, p) if m in MODULES} for n, p in MODULES.items()}
+def _with_packages(name: str, targets: set[str]) -> set[str]:
+    """Importing ``a.b.c`` runs ``a/__init__`` and ``a/b/__init__`` first: those packages
+    are imported too (except ``name``'s own, which are already running)."""
+    own = {".".join(name.split(".")[:k]) for k in range(1, name.count(".") + 1)}
+    out = set()
+    for t in targets:
+        parts = t.split(".")
+        out |= {".".join(parts[:k]) for k in range(1, len(parts) + 1)}
+    return {m for m in out - own - {name} if m in MODULES}
+
+
+GRAPH = {n: _with_packages(n, _imports(n, p)) for n, p in MODULES.items()}
 
 
 def test_the_graph_sees_the_imports_it_should():

@@ -9,8 +9,8 @@ from p2p_data.sim.gripper import insertion_rotation
 from p2p_data.sim.world import SimEnv
 from p2p_data.tasks.agent_input import from_scene
 from p2p_data.tasks.block_insertion import BlockTaskConfig, build_block_scene
+from p2p_models.object.conversion import place_from_pixel, view_rotation
 from p2p_models.pick2place.candidates import CandidateConfig, make_candidates
-from p2p_models.pick2place.conversion import place_from_pixel, view_rotation
 from p2p_models.pick2place.labels import (
     CLEARANCE,
     attempt_label,

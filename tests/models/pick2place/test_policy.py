@@ -6,11 +6,11 @@ import trimesh
 
 from p2p_data.camera import Intrinsics, look_at
 from p2p_data.sim.gripper import insertion_rotation
+from p2p_models.object.conversion import object_rotation
 from p2p_models.object.grasps import GraspConfig, sample_grasps
 from p2p_models.object.shell import render_shell
 from p2p_models.object.tsdf import shell_tsdf
 from p2p_models.pick2place.affordance import AffordanceModel
-from p2p_models.pick2place.conversion import object_rotation
 from p2p_models.pick2place.policy import best_feasible, grasp_tsdfs, rank_placements
 from p2p_models.scene.views import insertion_directions, view_pose
 

@@ -6,7 +6,7 @@ import pytest
 from p2p_data.camera import Intrinsics, world_to_pixels
 from p2p_data.geometry import make_transform, random_rotation, rotation_angle
 from p2p_data.sim.gripper import insertion_rotation
-from p2p_models.pick2place.conversion import (
+from p2p_models.object.conversion import (
     insert_rotation_from,
     object_rotation,
     pick_from_place,
