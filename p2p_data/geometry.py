@@ -122,10 +122,15 @@ def matrix_to_euler(rotation: np.ndarray) -> np.ndarray:
     return Rotation.from_matrix(np.asarray(rotation, dtype=float)).as_euler("xyz")
 
 
-def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
-    """Geodesic angle (rad, in [0, pi]) between two 3x3 rotations."""
+def rotation_angle_rad(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """Geodesic angle (radians, in [0, pi]) between two 3x3 rotations."""
     cos = (np.trace(np.asarray(R_a).T @ np.asarray(R_b)) - 1.0) / 2.0
     return float(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def rotation_angle_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """Geodesic angle (degrees, in [0, 180]) between two 3x3 rotations."""
+    return float(np.degrees(rotation_angle_rad(R_a, R_b)))
 
 
 def random_rotation(rng: np.random.Generator, n: int | None = None) -> np.ndarray:

@@ -15,6 +15,7 @@ Headless (matplotlib's Agg backend).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -26,11 +27,9 @@ import torch
 
 from p2p_bench.methods.rollout import Rollout, model_decider, rollout
 from p2p_bench.tables.paper import (
-    BLOCK_DEMOS,
     METHOD_LABELS,
     METHOD_ORDER,
     PAPER_TABLES,
-    block_column,
 )
 from p2p_bench.tables.report import Cell
 from p2p_data.assets.object_library import ObjectLibrary
@@ -41,28 +40,56 @@ from p2p_models.pick2place.affordance import AffordanceModel
 from p2p_models.pick2place.candidates import CandidateConfig
 
 
-def success_vs_demos(cells: list[Cell], path: Path) -> Path:
-    """Draw Table I's cells (module docstring) to ``path``."""
-    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+@dataclass(frozen=True)
+class Curve:
+    """One method and setting of Table I: our success % against demos (computed cells only,
+    with their Wilson intervals) and the paper's values at the same counts."""
+
+    method: str
+    setting: str
+    demos: list[int]
+    success: list[float]
+    low: list[float]
+    high: list[float]
+    paper_demos: list[int]
+    paper: list[float]
+
+
+def demo_curves(cells: list[Cell]) -> list[Curve]:
+    """The curves of Table I's cells, methods in the paper's order, ID before OOD."""
     table = PAPER_TABLES["block-insertion"]
     by = {(c.method, c.column): c for c in cells if c.table == table.task}
-    for k, method in enumerate(METHOD_ORDER):
-        colour = f"C{k}"
-        for setting, style in (("id", "-"), ("ood", "--")):
-            pts = [(n, by[(method, block_column(setting, n))]) for n in BLOCK_DEMOS
-                   if (method, block_column(setting, n)) in by]
+    out = []
+    for method in METHOD_ORDER:
+        for setting in table.settings:
+            pts = [(n, by[(method, table.column(setting, n))]) for n in table.demos
+                   if (method, table.column(setting, n)) in by]
             ours = [(n, c) for n, c in pts if c.success_pct is not None]
-            if ours:
-                x = [n for n, _ in ours]
-                y = [c.success_pct for _, c in ours]
-                lo = [c.success_pct - c.interval_pct[0] for _, c in ours]  # type: ignore[index]
-                hi = [c.interval_pct[1] - c.success_pct for _, c in ours]  # type: ignore[index]
-                ax.errorbar(x, y, yerr=[lo, hi], color=colour, linestyle=style, marker="o",
-                            capsize=3, label=f"{METHOD_LABELS[method]} {setting.upper()}")
-            ax.plot([n for n, _ in pts], [c.paper_pct for _, c in pts], color=colour,
-                    linestyle="none", marker="s", markerfacecolor="none", alpha=0.6)
+            out.append(Curve(method, setting, [n for n, _ in ours],
+                             [c.success_pct for _, c in ours],  # type: ignore[misc]
+                             [c.interval_pct[0] for _, c in ours],  # type: ignore[index]
+                             [c.interval_pct[1] for _, c in ours],  # type: ignore[index]
+                             [n for n, _ in pts], [c.paper_pct for _, c in pts]))
+    return out
+
+
+def success_vs_demos(cells: list[Cell], path: Path) -> Path:
+    """Draw Table I's cells (:func:`demo_curves`) to ``path``."""
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    colours = {m: f"C{k}" for k, m in enumerate(METHOD_ORDER)}
+    first = next(iter(PAPER_TABLES["block-insertion"].settings))
+    for c in demo_curves(cells):
+        style = "-" if c.setting == first else "--"
+        if c.demos:
+            ax.errorbar(c.demos, c.success, yerr=[np.subtract(c.success, c.low),
+                                                  np.subtract(c.high, c.success)],
+                        color=colours[c.method], linestyle=style, marker="o", capsize=3,
+                        label=f"{METHOD_LABELS[c.method]} {c.setting.upper()}")
+        ax.plot(c.paper_demos, c.paper, color=colours[c.method], linestyle="none", marker="s",
+                markerfacecolor="none", alpha=0.6)
     ax.plot([], [], "ks", markerfacecolor="none", label="paper")
-    ax.set(xscale="log", xticks=list(BLOCK_DEMOS), xticklabels=[str(n) for n in BLOCK_DEMOS],
+    demos = list(PAPER_TABLES["block-insertion"].demos)
+    ax.set(xscale="log", xticks=demos, xticklabels=[str(n) for n in demos],
            xlabel="demonstrations", ylabel="success (%)", ylim=(-3, 103),
            title="Block insertion: success against demos")
     ax.legend(fontsize=6, loc="upper left")
@@ -89,42 +116,73 @@ def _views(r: Rollout, n: int) -> list[int]:
     return [first, *rest][:n]
 
 
-def affordance_sheet(model: AffordanceModel, task: str, setting: str, episodes: int,
-                     path: Path, n_views: int = 4) -> Path:
-    """Draw ``episodes`` test episodes' affordance maps (module docstring) to ``path``."""
+@dataclass(frozen=True, eq=False)
+class AffordanceRow:
+    """One test episode of the affordance sheet: its rollout, the views drawn (the chosen
+    one first) and their best-over-grasps maps (sigmoid, NaN where the view sees nothing)."""
+
+    rollout: Rollout
+    views: list[int]
+    maps: list[np.ndarray]
+
+
+def affordance_rows(model: AffordanceModel, task: str, setting: str, episodes: int,
+                    n_views: int = 4) -> list[AffordanceRow]:
+    """The first ``episodes`` test episodes decided by ``model``, with their maps."""
     task_cfg = GenConfig(task=task, n=1, split="test", setting=setting).task_config()
     decider, lib = model_decider(model, CandidateConfig.for_task(task)), ObjectLibrary("hull")
-    fig, axes = plt.subplots(episodes, 1 + n_views, figsize=(2.2 * (1 + n_views), 2.0 * episodes),
-                             squeeze=False)
+    rows = []
     for e in range(episodes):
         r = rollout(decider, task, task_cfg, episode_seed(0, task, "test", e), lib)
-        row = axes[e]
-        row[0].imshow(r.agent_input.captures.rgb[0])
-        row[0].set_title(f"test {e}: {r.reason}", fontsize=7,
-                         color="green" if r.success else "red")
-        c, p = r.choice.candidates, r.choice.placement
+        c = r.choice.candidates
         views = _views(r, n_views) if c is not None and len(c.grasp_volumes) else []
-        if c is not None and not views:
-            row[1].set_title("no grasp candidate: no map", fontsize=7)
-        maps = [_best_map(model, r, v) for v in views]
-        lo, hi = (np.nanmin(maps), np.nanmax(maps)) if maps else (0.0, 1.0)
-        for j, (v, m) in enumerate(zip(views, maps, strict=True)):
-            ax = row[1 + j]
-            ax.imshow(np.where(c.depths[v] > 0, c.depths[v], np.nan), cmap="gray")
-            ax.imshow(m, cmap="jet", alpha=0.55, vmin=lo, vmax=max(hi, lo + 1e-6))
-            ax.set_title(f"view {v}", fontsize=7)
-            if p is not None and v == p.view:
-                ax.plot(*p.uv, "w+", markersize=10, mew=2)
-                for side in ax.spines.values():
-                    side.set(edgecolor="red", linewidth=3, visible=True)
-        for ax in row:
-            ax.set_xticks([])
-            ax.set_yticks([])
+        rows.append(AffordanceRow(r, views, [_best_map(model, r, v) for v in views]))
+    return rows
+
+
+def _draw_row(axes: np.ndarray, e: int, row: AffordanceRow) -> None:
+    r = row.rollout
+    axes[0].imshow(r.agent_input.captures.rgb[0])
+    axes[0].set_title(f"test {e}: {r.reason}", fontsize=7,
+                      color="green" if r.success else "red")
+    c, p = r.choice.candidates, r.choice.placement
+    if c is not None and not row.views:
+        axes[1].set_title("no grasp candidate: no map", fontsize=7)
+    lo, hi = (np.nanmin(row.maps), np.nanmax(row.maps)) if row.maps else (0.0, 1.0)
+    for j, (v, m) in enumerate(zip(row.views, row.maps, strict=True)):
+        ax = axes[1 + j]
+        ax.imshow(np.where(c.depths[v] > 0, c.depths[v], np.nan), cmap="gray")
+        ax.imshow(m, cmap="jet", alpha=0.55, vmin=lo, vmax=max(hi, lo + 1e-6))
+        ax.set_title(f"view {v}", fontsize=7)
+        if p is not None and v == p.view:
+            ax.plot(*p.uv, "w+", markersize=10, mew=2)
+            for side in ax.spines.values():
+                side.set(edgecolor="red", linewidth=3, visible=True)
+    for ax in axes:
+        ax.set_xticks([])
+        ax.set_yticks([])
+
+
+def draw_affordance_sheet(rows: list[AffordanceRow], title: str, path: Path,
+                          n_views: int = 4) -> plt.Figure:
+    """Draw the rows (module docstring) to ``path``; the figure, closed."""
+    fig, axes = plt.subplots(len(rows), 1 + n_views,
+                             figsize=(2.2 * (1 + n_views), 2.0 * len(rows)), squeeze=False)
+    for e, row in enumerate(rows):
+        _draw_row(axes[e], e, row)
     fig.suptitle(f"Pick2Place affordance maps (best over grasps; blue low, red high, scaled "
-                 f"per episode), {task} {setting} test episodes", fontsize=9)
+                 f"per episode), {title}", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return fig
+
+
+def affordance_sheet(model: AffordanceModel, task: str, setting: str, episodes: int,
+                     path: Path, n_views: int = 4) -> Path:
+    """Draw ``episodes`` test episodes' affordance maps (module docstring) to ``path``."""
+    rows = affordance_rows(model, task, setting, episodes, n_views)
+    draw_affordance_sheet(rows, f"{task} {setting} test episodes", path, n_views)
     return Path(path)
 
 

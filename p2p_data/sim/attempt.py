@@ -34,7 +34,7 @@ from typing import Any, Literal
 import numpy as np
 
 from p2p_data.config import require
-from p2p_data.geometry import invert_transform, rotation_angle
+from p2p_data.geometry import invert_transform, rotation_angle_deg
 from p2p_data.sim.gripper import MAX_OPENING, Gripper
 from p2p_data.sim.workspace import Workspace
 from p2p_data.sim.world import SimEnv, pybullet
@@ -287,7 +287,7 @@ def _lift(run: _Run, T_pick: np.ndarray) -> Execution | None:
     env.step(24)
     T_G_obj = invert_transform(gripper.T_world_G) @ env.pose(run.obj)
     slip = float(np.linalg.norm(T_G_obj[:3, 3] - T_G_obj0[:3, 3]))
-    turn = float(np.degrees(rotation_angle(T_G_obj[:3, :3], T_G_obj0[:3, :3])))
+    turn = rotation_angle_deg(T_G_obj[:3, :3], T_G_obj0[:3, :3])
     if slip > cfg.slip_tol or turn > cfg.slip_angle_deg:
         return Execution("grasp_failed", f"object slipped {slip:.4f} m, {turn:.1f} deg")
     run.T_G_obj = T_G_obj
@@ -328,7 +328,7 @@ def _place(run: _Run, attempt: Attempt) -> Execution:
 def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
     """Position (m) and rotation (degrees) difference between two poses."""
     return (float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3])),
-            float(np.degrees(rotation_angle(T_a[:3, :3], T_b[:3, :3]))))
+            rotation_angle_deg(T_a[:3, :3], T_b[:3, :3]))
 
 
 def place_pose_for(T_world_obj_place: np.ndarray, T_pick: np.ndarray, T_world_obj0: np.ndarray

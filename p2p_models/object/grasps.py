@@ -37,7 +37,7 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from p2p_data.config import require
-from p2p_data.geometry import invert_transform, make_transform, rotation_angle, transform_points
+from p2p_data.geometry import invert_transform, make_transform, rotation_angle_deg, transform_points
 from p2p_data.sim.gripper import FINGER_HALF, FINGER_Z, MAX_OPENING, PALM_HALF, PALM_Z
 from p2p_models.object.shell import Shell, border_points
 
@@ -190,7 +190,7 @@ def _diverse(grasps: list[Grasp], cfg: GraspConfig) -> list[Grasp]:
     kept: list[Grasp] = []
     for g in sorted(grasps, key=lambda g: -g.score):
         if all(np.linalg.norm(g.T_world_G[:3, 3] - k.T_world_G[:3, 3]) >= cfg.min_distance
-               or np.degrees(rotation_angle(g.T_world_G[:3, :3], k.T_world_G[:3, :3]))
+               or rotation_angle_deg(g.T_world_G[:3, :3], k.T_world_G[:3, :3])
                >= cfg.min_angle_deg for k in kept):
             kept.append(g)
         if len(kept) == cfg.k:

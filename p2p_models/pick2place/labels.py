@@ -30,7 +30,7 @@ import numpy as np
 import torch
 
 from p2p_data.camera import Intrinsics
-from p2p_data.geometry import invert_transform, rotation_angle
+from p2p_data.geometry import invert_transform, rotation_angle_deg
 from p2p_data.sim.gripper import insertion_rotation
 from p2p_models.object.conversion import forward_extent, tsdf_rotation
 from p2p_models.object.tsdf import rotate_tsdf
@@ -90,14 +90,14 @@ def direction_for(R_pick: np.ndarray, R_world_O0: np.ndarray, R_world_O_goal: np
     R_G_O = R_pick.T @ R_world_O0
     R_place = R_world_O_goal @ R_G_O.T
     d = R_place[:, 2]
-    return d, float(np.degrees(rotation_angle(insertion_rotation(d), R_place)))
+    return d, rotation_angle_deg(insertion_rotation(d), R_place)
 
 
 def orientation_error(d: np.ndarray, R_pick: np.ndarray, R_world_O0: np.ndarray,
                       R_world_O_goal: np.ndarray) -> float:
     """Degrees between the goal and the object's orientation placed along ``d``."""
     R = insertion_rotation(d) @ R_pick.T @ R_world_O0
-    return float(np.degrees(rotation_angle(R, R_world_O_goal)))
+    return rotation_angle_deg(R, R_world_O_goal)
 
 
 def _label(c: Candidates, T_pick: np.ndarray, d: np.ndarray, T_world_O_goal: np.ndarray,

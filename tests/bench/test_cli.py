@@ -1,5 +1,6 @@
 """Console scripts: help, defaults, one-line errors, benchmark smoke runs."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -66,7 +67,12 @@ def test_render_benchmark_smoke(capsys):
     out = capsys.readouterr().out
     lines = out.strip().splitlines()
     assert lines[0].split()[:3] == ["renderer", "resolution", "ms/view"]
-    assert any("160x120" in line and line.split()[3] == "1.00" for line in lines[1:])
+    rows = {line.split()[1]: line.split() for line in lines[1:] if line.startswith("tiny")}
+    ref = float(rows["160x120"][2])
+    small_ms, small_ratio = float(rows["32x24"][2]), float(rows["32x24"][3])
+    # each row's ratio is its time over TinyRenderer's at 160x120 (to the printed rounding)
+    assert rows["160x120"][3] == "1.00"
+    assert small_ratio == pytest.approx(small_ms / ref, abs=0.01 + 0.005 * small_ms / ref)
 
 
 def test_asset_benchmark_smoke():
@@ -96,6 +102,22 @@ def test_bench_perf_smoke(capsys):
     out = capsys.readouterr().out
     assert "speed-up" in out and "per episode on disk" in out
     assert "EpisodeDataset, DataLoader(0 workers)" in out
+    lines = out.splitlines()
+    one = float(lines[2].split()[1])
+    two, speed_up = (float(x) for x in lines[3].split()[1:3])
+    # the ratio of the rates, to the rounding of the printed (2-decimal) figures
+    assert speed_up == pytest.approx(two / one, abs=0.005 + two / one * (0.005 / two + 0.005 / one))
+    def numbers(key: str) -> list[float]:
+        line = next(x for x in lines if key in x).split(key, 1)[1]
+        return [float(x) for x in re.findall(r"\d+\.\d+", line)]
+
+    raw = numbers("1 process")[0]
+    loader, vs_raw = numbers("DataLoader(0 workers)")[:2]
+    assert vs_raw == pytest.approx(loader / raw, abs=0.005 + loader / raw * (0.05 / loader
+                                                                            + 0.05 / raw))
+    total = float(next(x for x in lines if "per episode on disk" in x).split()[1])
+    groups = [float(x.split()[1]) for x in lines if x.startswith("  ") and x.endswith(" KiB")]
+    assert len(groups) >= 4 and sum(groups) <= total + 0.1  # arrays fit in the files
 
 
 def test_bench_shell_train_then_eval_smoke(capsys, tmp_path):
@@ -114,7 +136,48 @@ def test_bench_grasps_smoke(capsys):
     assert bench_main(["grasps", "--objects", "1", "--per-object", "1"]) == 0
     out = capsys.readouterr().out
     assert out.splitlines()[0].split()[:3] == ["set", "objects", "trials"]
-    assert {line.split()[0] for line in out.splitlines()[1:3]} == {"synthetic", "ycb-like"}
+    rows = {r.split()[0]: r.split() for r in out.splitlines()[1:3]}
+    assert set(rows) == {"synthetic", "ycb-like"}
+    for name, r in rows.items():
+        objects, trials, lifted, rate = int(r[1]), int(r[2]), int(r[3]), float(r[4][:-1])
+        no_grasp = sum(f"{name}: no feasible grasp on" in x for x in out.splitlines())
+        assert trials == objects - no_grasp  # one grasp tried on each object that has one
+        assert lifted <= trials
+        if trials:
+            assert rate == pytest.approx(100 * lifted / trials, abs=0.05)
+
+
+def test_the_scene_score_of_the_oracle_itself_is_zero(monkeypatch):
+    from p2p_bench.micro import scenes
+    from p2p_models.scene.representation import OracleScene
+
+    holder = {}
+    monkeypatch.setitem(scenes.BACKENDS, "oracle", lambda cfg: holder["oracle"])
+    monkeypatch.setitem(scenes.DOWNSAMPLE, "oracle", 1)
+    real_score = scenes.score_scene
+
+    def score(scene, backends, cfg):
+        cap = scene.config.capture
+        holder["oracle"] = _Fitted(OracleScene(scene.snapshot, cap.near, cap.far))
+        return real_score(scene, backends, cfg)
+
+    monkeypatch.setattr(scenes, "score_scene", score)
+    rows = scenes.run_scenes_bench(scenes.ScenesBenchConfig(episodes=1, backends=("oracle",)))
+    assert {(r.task, r.median_mm, r.within_1cm) for r in rows} == {
+        ("shelf", 0.0, 1.0), ("block-insertion", 0.0, 1.0)}
+
+
+class _Fitted:
+    """A scene representation that is already fitted (the oracle needs no captures)."""
+
+    def __init__(self, rep):
+        self.rep = rep
+
+    def fit(self, captures):
+        return self
+
+    def render_depth(self, *args):
+        return self.rep.render_depth(*args)
 
 
 def test_bench_scenes_smoke(capsys):
@@ -130,3 +193,9 @@ def test_bench_latency_smoke(capsys):
     out = capsys.readouterr().out
     assert out.startswith("scoring 2 views x 3 orientations (6 maps)")
     assert "object encoder" in out and "peak RSS" in out
+    stages = {x.rsplit(maxsplit=2)[0].strip(): float(x.split()[-2]) for x in out.splitlines()[1:]}
+    assert set(stages) == {"view encoder", "object encoder", "correlation",
+                           "decoder (before upsampling)"}
+    total = float(out.split("maps): ")[1].split()[0])
+    # the stages are parts of one scoring (each timed as its best of 3, like the total)
+    assert all(0 <= t for t in stages.values()) and stages["object encoder"] <= 2 * total

@@ -74,8 +74,10 @@ def test_euler_is_extrinsic_xyz():
 
 
 def test_rotation_angle_known_values():
-    assert g.rotation_angle(np.eye(3), g.euler_to_matrix([0, 0, 0.7])) == pytest.approx(0.7)
-    assert g.rotation_angle(np.eye(3), g.euler_to_matrix([math.pi, 0, 0])) == pytest.approx(math.pi)
+    half_turn = g.euler_to_matrix([math.pi, 0, 0])
+    assert g.rotation_angle_rad(np.eye(3), g.euler_to_matrix([0, 0, 0.7])) == pytest.approx(0.7)
+    assert g.rotation_angle_rad(np.eye(3), half_turn) == pytest.approx(math.pi)
+    assert g.rotation_angle_deg(np.eye(3), half_turn) == pytest.approx(180.0)
 
 
 def test_random_rotation_is_haar_uniform():

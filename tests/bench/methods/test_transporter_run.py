@@ -12,7 +12,8 @@ from p2p_bench.methods.rollout import rollout
 from p2p_bench.methods.transporter import collect_samples, transporter_decider
 from p2p_data.cli.gen import main as gen_main
 from p2p_data.generation.config import GenConfig
-from p2p_data.store.episodes import committed_episodes, open_store, read_arrays
+from p2p_data.store.episodes import committed_episodes, open_store, read_arrays, write_shard
+from p2p_data.store.schema import REASONS, EpisodeRecord
 from p2p_models.baselines.heightmap import HeightmapConfig
 from p2p_models.checkpoints import load_transporter
 
@@ -70,20 +71,36 @@ def test_transporter_refuses_online_training_and_bad_numbers(five_demos, tmp_pat
         assert "must be >= 1 and lr > 0" in capsys.readouterr().err
 
 
-def test_shelf_learns_from_successful_attempts_only(tmp_path, capsys):
+def _with_rewards(path, rewards):
+    """Rewrite the store's one episode with these attempt rewards (a known success where the
+    explorer found none), committed like any shard."""
+    store = open_store(path)
+    entry = committed_episodes(store)[0]
+    arrays = read_arrays(store, 0)
+    arrays["attempts/reward"] = np.asarray(rewards, np.float32)
+    arrays["attempts/reason"] = np.asarray([REASONS.index("success") if r else
+                                            REASONS.index("collision") for r in rewards],
+                                           np.int8)
+    write_shard(store, 0, [EpisodeRecord(0, entry["seed"], arrays, entry["meta"])])
+
+
+@pytest.mark.parametrize("rewards", [(1.0, 0.0), (0.0, 0.0)])
+def test_shelf_learns_from_successful_attempts_only(tmp_path, capsys, rewards):
     store = tmp_path / "shelf"
     assert gen_main(["--task", "shelf", "--n", "1", "--attempts", "2", "--out", str(store),
                      "--workers", "1", *SMALL]) == 0
-    rewards = read_arrays(open_store(store, mode="r"), 0, ["attempts/reward"])
-    wins = int(rewards["attempts/reward"].sum())
+    _with_rewards(store, rewards)
     code = bench_main(["train", "--method", "transporter", "--task", "shelf", "--data",
                        str(store), "--steps", "1", "--out", str(tmp_path / "tn.pt"),
                        "--no-progress"])
+    assert code == (0 if any(rewards) else 2)
     captured = capsys.readouterr()
-    if wins == 0:
-        assert code == 2 and "no successful attempt to learn from" in captured.err
+    if any(rewards):
+        assert "transporter: 1 successful attempts from 1 stored episodes" in captured.out
+        _, meta = load_transporter(tmp_path / "tn.pt")
+        assert meta["metrics"]["samples"] == 1
     else:
-        assert code == 0 and f"{wins} successful attempts from 1 stored" in captured.out
+        assert "no successful attempt to learn from" in captured.err
     assert bench_main(["train", "--method", "transporter", "--task", "block-insertion",
                        "--data", str(store), "--out", str(tmp_path / "x.pt")]) == 2
     assert "holds shelf episodes, not block-insertion" in capsys.readouterr().err

@@ -1,25 +1,66 @@
-"""``p2p-bench report --figures``: the pictures are drawn, headless, at their sizes."""
+"""``p2p-bench report --figures``: the pictures hold the data they claim to show."""
 
 import matplotlib.image as mpimg
+import numpy as np
 import torch
 
-from p2p_bench.tables.figures import affordance_sheet, pick2place_checkpoint, success_vs_demos
+from p2p_bench.tables.figures import (
+    affordance_rows,
+    demo_curves,
+    draw_affordance_sheet,
+    pick2place_checkpoint,
+    success_vs_demos,
+)
 from p2p_bench.tables.report import Cell
 from p2p_models.pick2place.affordance import AffordanceModel
 
 
-def test_success_against_demos_draws_computed_cells_only(tmp_path):
-    cells = [Cell("block-insertion", "pick2place", "ID_10", 3, 20, ("0",), ("10",), ""),
-             Cell("block-insertion", "pick2place", "ID_1", 0, 0, (), (), "not run")]
-    out = success_vs_demos(cells, tmp_path / "s.png")
+def _cells():
+    return [Cell("block-insertion", "pick2place", "ID_10", 3, 20, ("0",), ("10",), ""),
+            Cell("block-insertion", "pick2place", "ID_1", 0, 0, (), (), "not run"),
+            Cell("block-insertion", "transporter", "OOD_100", 20, 20, ("0",), ("100",), ""),
+            Cell("shelf", "pick2place", "fully_accessible", 5, 20, ("0",), ("0",), "")]
+
+
+def test_success_against_demos_draws_computed_cells_only():
+    curves = {(c.method, c.setting): c for c in demo_curves(_cells())}
+    p2p = curves[("pick2place", "id")]
+    assert (p2p.demos, p2p.success) == ([10], [15.0])  # 3/20; ID_1 has no rows: not drawn
+    assert p2p.low[0] < 15.0 < p2p.high[0]
+    assert (p2p.paper_demos, p2p.paper) == ([1, 10], [1.0, 85.0])  # the paper's, both cells
+    tn = curves[("transporter", "ood")]
+    assert (tn.demos, tn.success, tn.high) == ([100], [100.0], [100.0])
+    assert curves[("gt-state", "id")].demos == []  # no cells, no curve
+    assert len(curves) == 6  # 3 methods x ID/OOD; the shelf cell is not Table I's
+
+
+def test_success_against_demos_is_written(tmp_path):
+    out = success_vs_demos(_cells(), tmp_path / "s.png")
     h, w = mpimg.imread(out).shape[:2]
     assert (w, h) == (5.5 * 120, 3.6 * 120)
 
 
-def test_affordance_sheet_of_one_test_episode(tmp_path):
+def test_affordance_sheet_draws_each_view_s_best_map_over_grasps(tmp_path):
     torch.manual_seed(0)
-    out = affordance_sheet(AffordanceModel(), "block-insertion", "id", 1, tmp_path / "a.png")
-    h, w = mpimg.imread(out).shape[:2]
+    model = AffordanceModel().eval()
+    (row,) = affordance_rows(model, "block-insertion", "id", 1)
+    c, p = row.rollout.choice.candidates, row.rollout.choice.placement
+    assert row.views[0] == p.view and len(row.views) == 4  # the chosen view first
+    v = row.views[1]
+    with torch.no_grad():  # the best map is the max over grasps of each grasp's sigmoid map
+        depth = torch.as_tensor(c.depths[v:v + 1], dtype=torch.float32)
+        each = torch.sigmoid(model.scores(depth, kernels=model.object(c.grasp_volumes)))[0]
+    seen = c.depths[v] > 0
+    assert np.allclose(row.maps[1][seen], each.amax(0).numpy()[seen], atol=1e-6)
+    assert np.isnan(row.maps[1][~seen]).all()
+    fig = draw_affordance_sheet([row], "test", tmp_path / "a.png")
+    axes = fig.axes
+    assert axes[1].get_title() == f"view {p.view}" and axes[2].get_title() == f"view {v}"
+    assert np.allclose(np.ma.filled(axes[2].images[1].get_array(), np.nan)[seen],
+                       row.maps[1][seen])
+    assert axes[1].spines["top"].get_edgecolor()[:3] == (1.0, 0.0, 0.0)  # chosen: red frame
+    assert axes[0].get_title().startswith(f"test 0: {row.rollout.reason}")
+    h, w = mpimg.imread(tmp_path / "a.png").shape[:2]
     assert (w, h) == (int(2.2 * 5 * 110), int(2.0 * 110))
 
 

@@ -12,7 +12,7 @@ from p2p_data.assets.lblock import (
     fixture_mesh,
     seated_block_pose,
 )
-from p2p_data.geometry import euler_to_matrix, invert_transform, make_transform, rotation_angle
+from p2p_data.geometry import euler_to_matrix, invert_transform, make_transform, rotation_angle_rad
 from p2p_data.sim.world import SimEnv
 
 TILTED = make_transform(euler_to_matrix([0.4, -0.3, 1.0]), [0.5, 0.1, 0.2])
@@ -63,4 +63,4 @@ def test_block_rests_in_a_tilted_fixture_within_its_clearance():
         offset = invert_transform(seated) @ env.pose(block)
         # it may slide inside the slot by the clearance along both arms (3 mm each)
         assert np.linalg.norm(offset[:3, 3]) < 0.003 * np.sqrt(2) + 0.001
-        assert rotation_angle(np.eye(3), offset[:3, :3]) < np.radians(3)
+        assert rotation_angle_rad(np.eye(3), offset[:3, :3]) < np.radians(3)

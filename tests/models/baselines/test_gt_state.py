@@ -40,9 +40,14 @@ def test_features_are_pose_cos_sin_without_static_bodies():
 def test_every_body_a_store_can_hold_is_featurised():
     # a shelf test scene has the shelf, the target and up to 9 objects: more than 8
     kinds = ("floor", "table", "shelf", "target_object", *["object"] * (MAX_BODIES - 4))
-    poses = np.stack([np.eye(4)] * MAX_BODIES)
+    poses = np.stack([make_transform(euler_to_matrix((0.0, 0.0, 0.05 * i)), (0.01 * i, 0, 0))
+                      for i in range(MAX_BODIES)])  # body i: x = 1 cm * i, yaw 0.05 i rad
     f = featurise(poses, kinds, GTStateConfig().max_objects)
     assert f.shape == (GTStateConfig().features,) == ((MAX_BODIES - 2) * 18,)
+    slots = f.reshape(MAX_BODIES - 2, 3, 6)
+    for slot, i in enumerate(range(2, MAX_BODIES)):  # floor and table are left out, in order
+        v = np.array([0.01 * i, 0.0, 0.0, 0.0, 0.0, 0.05 * i])
+        assert np.allclose(slots[slot], [v, np.cos(v), np.sin(v)], atol=1e-6), slot
 
 
 def test_actions_round_trip_through_poses():
@@ -94,4 +99,4 @@ def test_train_and_evaluate_gt_state(five_demos, tmp_path, capsys):
                        "--episodes", "1", "--checkpoint", str(ckpt), "--out", str(rows_csv),
                        "--no-progress"]) == 0
     row = next(csv.DictReader(rows_csv.open()))
-    assert row["method"] == "gt-state" and row["n_demos"] == "5" and row["success"] in "01"
+    assert row["method"] == "gt-state" and row["n_demos"] == "5" and row["success"] in ("0", "1")

@@ -7,7 +7,12 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from p2p_data.geometry import euler_to_matrix, make_transform, rotation_angle
+from p2p_data.geometry import (
+    euler_to_matrix,
+    make_transform,
+    rotation_angle_deg,
+    rotation_angle_rad,
+)
 from p2p_models.baselines.heightmap import HeightmapConfig
 from p2p_models.baselines.transporter import (
     TransporterConfig,
@@ -131,9 +136,9 @@ def test_labels_and_poses_round_trip_within_the_grid():
     half = cfg.cell / 2 + 1e-9
     assert np.abs(P2[:3, 3] - P[:3, 3]).max() <= half and abs(Q2[2, 3] - Q[2, 3]) < 1e-9
     assert np.abs(Q2[:2, 3] - Q[:2, 3]).max() <= half
-    assert rotation_angle(P2[:3, :3], P[:3, :3]) <= 5.0 + 1e-6  # half a 10-degree pick bin
+    assert rotation_angle_rad(P2[:3, :3], P[:3, :3]) <= np.radians(5.0) + 1e-6  # half a pick bin
     R_m2, R_m = Q2[:3, :3] @ P2[:3, :3].T, Q[:3, :3] @ P[:3, :3].T
-    assert rotation_angle(R_m2, R_m) <= 5.0 + 1e-6  # half a 10-degree place bin
+    assert rotation_angle_rad(R_m2, R_m) <= np.radians(5.0) + 1e-6  # half a place bin
     assert label_of(T_pick, make_transform(translation=(2.0, 0, 0)), height, cfg, 18, 36) \
         is None
 
@@ -206,7 +211,7 @@ def test_one_sample_is_learned_and_acted_on():
     assert np.abs(P[:2, 3] - T_pick[:2, 3]).max() <= cfg.cell
     assert np.abs(Q[:2, 3] - T_place[:2, 3]).max() <= cfg.cell
     assert abs(Q[2, 3] - T_place[2, 3]) < 0.01 and np.allclose(d, Q[:3, 2])
-    assert rotation_angle(Q[:3, :3] @ P[:3, :3].T, T_place[:3, :3] @ T_pick[:3, :3].T) < 8.0
+    assert rotation_angle_deg(Q[:3, :3] @ P[:3, :3].T, T_place[:3, :3] @ T_pick[:3, :3].T) < 8.0
 
 
 def test_actions_outside_the_map_are_refused():

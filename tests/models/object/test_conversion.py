@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from p2p_data.camera import Intrinsics, world_to_pixels
-from p2p_data.geometry import make_transform, random_rotation, rotation_angle
+from p2p_data.geometry import make_transform, random_rotation, rotation_angle_rad
 from p2p_data.sim.gripper import insertion_rotation
 from p2p_models.object.conversion import (
     insert_rotation_from,
@@ -76,7 +76,7 @@ def test_pick_place_pick_round_trip(trial):
     back = pick_from_place(T_world_O, T_place, T_world_O0)
     assert np.allclose(back, T_pick, atol=1e-9)
     R_pick = pick_rotation_for(T_world_O[:3, :3], T_world_O0[:3, :3], d)
-    assert rotation_angle(R_pick, T_pick[:3, :3]) < 1e-6
+    assert rotation_angle_rad(R_pick, T_pick[:3, :3]) < 1e-6
     # the insertion ends at the pixel's scene point: the object's foremost point along d is
     # 5 mm short of it, and the volume centre lies on the line through it along d
     placed = points_O @ T_world_O[:3, :3].T + T_world_O[:3, 3]

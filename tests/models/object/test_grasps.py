@@ -5,7 +5,7 @@ import pytest
 import trimesh
 
 from p2p_data.camera import Intrinsics, look_at
-from p2p_data.geometry import invert_transform, make_transform, rotation_angle
+from p2p_data.geometry import invert_transform, make_transform, rotation_angle_deg
 from p2p_data.sim.gripper import MAX_OPENING
 from p2p_models.object.grasps import GraspConfig, sample_grasps
 from p2p_models.object.shell import render_shell
@@ -56,7 +56,7 @@ def test_grasps_are_diverse_and_best_first(grasps):
     for i, a in enumerate(grasps):
         for b in grasps[:i]:
             far = np.linalg.norm(a.T_world_G[:3, 3] - b.T_world_G[:3, 3]) >= 0.01
-            turned = np.degrees(rotation_angle(a.T_world_G[:3, :3], b.T_world_G[:3, :3])) >= 20
+            turned = rotation_angle_deg(a.T_world_G[:3, :3], b.T_world_G[:3, :3]) >= 20
             assert far or turned
 
 

@@ -1,7 +1,6 @@
 """The affordance model: overfits a labelled placement, is shift-equivariant, and tells
 orientations apart where only one fits."""
 
-import numpy as np
 import pytest
 import torch
 
@@ -112,10 +111,17 @@ def test_view_inputs_mark_valid_pixels_and_centre_depth():
 
 
 def test_scores_pair_every_view_with_every_orientation():
-    model = AffordanceModel().eval()
+    with torch.random.fork_rng():
+        torch.manual_seed(0)
+        model = AffordanceModel().eval()
+        views, tsdfs = torch.rand(3, 48, 64) + 0.5, torch.rand(5, 32, 32, 32)
     with torch.no_grad():
-        out = model.scores(torch.rand(3, 48, 64) + 0.5, torch.rand(5, 32, 32, 32))
-    assert out.shape == (3, 5, 48, 64) and np.isfinite(out.numpy()).all()
+        out = model.scores(views, tsdfs)
+        assert out.shape == (3, 5, 48, 64)
+        for v, k in ((0, 0), (2, 1), (1, 4)):  # each map is that one pair scored alone
+            alone = model.scores(views[v:v + 1], tsdfs[k:k + 1])[0, 0]
+            assert torch.allclose(out[v, k], alone, atol=1e-5), (v, k)
+        assert not torch.equal(out[0, 0], out[0, 1])  # each orientation its own map
 
 
 def test_a_decoder_pushed_all_negative_still_learns():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from p2p_data.camera import Intrinsics
-from p2p_data.geometry import invert_transform, make_transform, random_rotation, rotation_angle
+from p2p_data.geometry import invert_transform, make_transform, random_rotation, rotation_angle_deg
 from p2p_data.sim.gripper import insertion_rotation
 from p2p_data.sim.world import SimEnv
 from p2p_data.tasks.agent_input import from_scene
@@ -81,7 +81,7 @@ def test_demo_labels_place_the_object_at_the_goal(block_episode):
                                         lab.T_world_V, lab.T_pick, T_O0,
                                         c.tsdf.inside_points(), CLEARANCE)
         assert np.linalg.norm(T_world_O[:3, 3] - T_goal_O[:3, 3]) == pytest.approx(lab.miss)
-        err = np.degrees(rotation_angle(T_world_O[:3, :3], T_goal_O[:3, :3]))
+        err = rotation_angle_deg(T_world_O[:3, :3], T_goal_O[:3, :3])
         assert err == pytest.approx(lab.rot_error_deg, abs=1e-6)
 
 

@@ -6,10 +6,10 @@ import trimesh
 
 from p2p_data.camera import Intrinsics, look_at
 from p2p_data.sim.gripper import insertion_rotation
-from p2p_models.object.conversion import object_rotation
+from p2p_models.object.conversion import object_rotation, tsdf_rotation
 from p2p_models.object.grasps import GraspConfig, sample_grasps
 from p2p_models.object.shell import render_shell
-from p2p_models.object.tsdf import shell_tsdf
+from p2p_models.object.tsdf import rotate_tsdf, shell_tsdf
 from p2p_models.pick2place.affordance import AffordanceModel
 from p2p_models.pick2place.policy import best_feasible, grasp_tsdfs, rank_placements
 from p2p_models.scene.views import insertion_directions, view_pose
@@ -73,11 +73,17 @@ def test_pixels_without_depth_are_never_placements():
     assert (ranked[0].view, ranked[0].uv) == (0, (5, 20))
 
 
-def test_each_grasp_rotates_the_tsdf_once():
+def test_each_grasp_rotates_the_tsdf_by_its_own_rotation():
     tsdf, grasps, cam, _, _ = _episode()
     rotated = grasp_tsdfs(tsdf, grasps, cam[:3, :3])
     assert rotated.shape == (len(grasps), 32, 32, 32)
-    assert (rotated < 0).sum() > 0
+    values = torch.from_numpy(tsdf.values)
+    for k, g in enumerate(grasps):
+        R = torch.from_numpy(tsdf_rotation(g.T_world_G[:3, :3], cam[:3, :3])[None]).float()
+        assert torch.allclose(rotated[k], rotate_tsdf(values, R)[0], atol=1e-6), k
+    # distinct grasps, distinct volumes: one rotation for all would fail above and here
+    assert all(not torch.allclose(rotated[0], rotated[k], atol=1e-3)
+               for k in range(1, len(grasps)))
 
 
 def test_scoring_views_in_chunks_ranks_as_all_at_once():

@@ -1,5 +1,7 @@
 """Scene representations: oracle and TSDF depth against the simulator on a box scene."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -30,26 +32,55 @@ def _held_out_views():
     return [view_pose(CENTRE, d, 0.7) for d in dirs]
 
 
-def test_tsdf_render_is_within_a_centimetre_on_90_percent_of_pixels(box_scene):
-    env, caps = box_scene
+OBJECT_SHARE = 0.78
+"""Least mean share (over the held-out views) of pixels on the boxes within 1 cm. Measured
+0.846-0.847 in 18 runs (10 with OMP_NUM_THREADS=1, 8 with 2 threads), and with capture
+poses shifted 1 cm along x 0.696-0.698, 1 cm along y 0.574, 2 cm along x 0.581-0.583, 1 cm
+along z 0.545-0.548 (the negative control below): the floor alone cannot tell a misregistered
+TSDF, the boxes can."""
+
+
+def _tsdf_scores(env, caps) -> tuple[list[float], list[float]]:
+    """Per held-out view: the share of pixels within 1 cm of the truth, and the same share
+    among pixels on the boxes (true surface above 5 mm); pixels the TSDF leaves empty count
+    as wrong. Valid pixels: true surface point within 0.3 m of the scene centre."""
     scene = TSDFScene()
     scene.fit(caps)
     oracle = OracleScene(env.snapshot())
+    every, boxes = [], []
     for T in _held_out_views():
         truth = oracle.render_depth(INTR, T)
         depth = scene.render_depth(INTR, T)
-        # valid: pixels whose true surface point lies where the captures look (within 0.3 m
-        # of the scene centre); a pixel the TSDF leaves empty counts as wrong
         points, uv = depth_to_world_points(truth, INTR, T)
         near = np.linalg.norm(points[:, :2] - np.asarray(CENTRE[:2]), axis=1) < 0.3
         u, v = uv[near].astype(int).T
         assert near.sum() > 3000  # a fair share of the image
-        err = np.abs(depth[v, u] - truth[v, u])
-        # 95% held here and in most CI runs, but one fresh-clone run measured 92.3% on one
-        # view: open3d's voxel-block integration/raycast is not bit-reproducible across runs
-        # (under investigation); 90% still fails a misregistered or broken TSDF by far
-        assert np.mean(err < 0.01) >= 0.90, np.mean(err < 0.01)
+        ok = np.abs(depth[v, u] - truth[v, u]) < 0.01
+        every.append(float(ok.mean()))
+        boxes.append(float(ok[points[near][:, 2] > 0.005].mean()))
     oracle.close()
+    return every, boxes
+
+
+def test_tsdf_render_is_within_a_centimetre_on_90_percent_of_pixels(box_scene):
+    env, caps = box_scene
+    every, boxes = _tsdf_scores(env, caps)
+    # 95-96% on the worst view here (18 runs); one fresh-clone CI run measured 92.3%:
+    # open3d's voxel-block integration is not bit-reproducible across runs
+    assert min(every) >= 0.90, every
+    assert np.mean(boxes) >= OBJECT_SHARE, boxes
+
+
+@pytest.mark.parametrize("shift", [(0.0, 0.01, 0.0), (0.02, 0.0, 0.0), (0.01, 0.0, 0.0),
+                                   (0.0, 0.0, 0.01)])
+def test_misregistered_captures_fail_the_tsdf_render_bound(box_scene, shift):
+    """Negative control: the same check on captures whose poses are all shifted (a 1-2 cm
+    calibration error) must fail; the all-pixel share alone passes a 1 cm y shift (0.93)."""
+    env, caps = box_scene
+    T = caps.T_world_cam.copy()
+    T[:, :3, 3] += shift
+    _, boxes = _tsdf_scores(env, dataclasses.replace(caps, T_world_cam=T))
+    assert np.mean(boxes) < OBJECT_SHARE - 0.04, boxes
 
 
 def test_oracle_renders_what_the_simulator_renders(box_scene):
