@@ -19,9 +19,24 @@ def human_bytes(n: float) -> str:
     return f"{n:.1f} GiB"
 
 
+def attempt_outcomes(store: Store) -> dict[str, int]:
+    """Stored attempts of the committed episodes by outcome reason (``REASONS``), in code
+    order; empty slots (reason -1: fewer attempts found than the store has room for) are
+    left out. Empty for a store without attempts."""
+    if "attempts/reason" not in store.arrays:
+        return {}
+    reasons = store.attrs["reasons"]
+    counts = dict.fromkeys(reasons, 0)
+    for i in committed_episodes(store):
+        for code in read_arrays(store, i, ["attempts/reason"])["attempts/reason"]:
+            if code >= 0:
+                counts[reasons[int(code)]] += 1
+    return {k: v for k, v in counts.items() if v}
+
+
 def store_info(path: Path) -> dict[str, Any]:
-    """A JSON-ready description: task, split, schema version, committed episodes, sizes, and
-    per array its shape, dtype and stored bytes."""
+    """A JSON-ready description: task, split, schema version, committed episodes, sizes,
+    stored attempts by outcome, and per array its shape, dtype and stored bytes."""
     store = open_store(path, mode="r")
     cfg, episodes = store.config, committed_episodes(store)
     layout = store.layout
@@ -37,7 +52,8 @@ def store_info(path: Path) -> dict[str, Any]:
             "renderer": store.attrs["renderer"], "episodes": len(episodes),
             "episodes_planned": layout.n, "seed": cfg["seed"], "size_on_disk": size,
             "bytes_per_episode": size // max(len(episodes), 1),
-            "episodes_per_shard": layout.episodes_per_shard, "arrays": arrays}
+            "episodes_per_shard": layout.episodes_per_shard,
+            "attempts": attempt_outcomes(store), "arrays": arrays}
 
 
 @dataclass(frozen=True)
@@ -94,6 +110,10 @@ def format_info(info: dict[str, Any]) -> str:
              f"{human_bytes(info['size_on_disk'])} on disk, "
              f"{human_bytes(info['bytes_per_episode'])} per episode, "
              f"{info['episodes_per_shard']} episodes per shard"]
+    if info["attempts"]:
+        total = sum(info["attempts"].values())
+        lines.append(f"  {total} stored attempts: " + ", ".join(
+            f"{k} {v}" for k, v in info["attempts"].items()))
     width = max(len(n) for n in info["arrays"])
     for name, a in info["arrays"].items():
         shape = "x".join(map(str, a["shape"]))

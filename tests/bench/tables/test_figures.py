@@ -40,9 +40,22 @@ def test_success_against_demos_is_written(tmp_path):
     assert (w, h) == (5.5 * 120, 3.6 * 120)
 
 
+class WavyModel(AffordanceModel):
+    """Maps that differ from grasp to grasp everywhere (an untrained model's barely do), so
+    the best over grasps is not any one grasp's map."""
+
+    def scores(self, depth, tsdfs=None, kernels=None):
+        n = (kernels if kernels is not None else tsdfs).shape[0]
+        v, h, w = depth.shape
+        k = torch.arange(n, dtype=torch.float32)[None, :, None, None]
+        y = torch.arange(h, dtype=torch.float32)[None, None, :, None]
+        x = torch.arange(w, dtype=torch.float32)[None, None, None, :]
+        return torch.sin(0.7 * k + x / 7.0 + y / 11.0).expand(v, n, h, w).clone()
+
+
 def test_affordance_sheet_draws_each_view_s_best_map_over_grasps(tmp_path):
     torch.manual_seed(0)
-    model = AffordanceModel().eval()
+    model = WavyModel().eval()
     (row,) = affordance_rows(model, "block-insertion", "id", 1)
     c, p = row.rollout.choice.candidates, row.rollout.choice.placement
     assert row.views[0] == p.view and len(row.views) == 4  # the chosen view first
@@ -51,7 +64,9 @@ def test_affordance_sheet_draws_each_view_s_best_map_over_grasps(tmp_path):
         depth = torch.as_tensor(c.depths[v:v + 1], dtype=torch.float32)
         each = torch.sigmoid(model.scores(depth, kernels=model.object(c.grasp_volumes)))[0]
     seen = c.depths[v] > 0
+    assert len(c.grasp_volumes) > 1
     assert np.allclose(row.maps[1][seen], each.amax(0).numpy()[seen], atol=1e-6)
+    assert not np.allclose(row.maps[1][seen], each[0].numpy()[seen], atol=1e-3)
     assert np.isnan(row.maps[1][~seen]).all()
     fig = draw_affordance_sheet([row], "test", tmp_path / "a.png")
     axes = fig.axes

@@ -29,3 +29,11 @@ def test_hull_body_matches_the_mesh_bounds(tmp_path):
     # pybullet pads AABBs by its collision margin (a few mm)
     np.testing.assert_allclose(lo, expected_lo, atol=6e-3)
     np.testing.assert_allclose(hi, expected_hi, atol=6e-3)
+
+
+def test_a_union_shape_of_the_shelf_training_pool_is_made_watertight(tmp_path):
+    """synthetic-000010, an object of the shelf's training pool (episode 18 of the cpu
+    profile's store): with manifold3d 4.0 its union keeps open edges and the mesh pipeline
+    refuses it, so generating that store failed; manifold3d < 4 (pyproject) makes it whole."""
+    obj = ObjectLibrary(cache_dir=tmp_path).get("synthetic", "synthetic-000010")
+    assert obj.mesh.is_watertight and obj.mesh.volume > 0

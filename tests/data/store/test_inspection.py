@@ -6,7 +6,8 @@ import shutil
 import numpy as np
 
 from p2p_data.cli.data import main as data_main
-from p2p_data.store.episodes import ZARR_DIR
+from p2p_data.store.episodes import ZARR_DIR, open_store, read_arrays
+from p2p_data.store.schema import REASONS
 
 
 def test_info_json_has_the_documented_keys(block_store, capsys):
@@ -21,6 +22,18 @@ def test_info_json_has_the_documented_keys(block_store, capsys):
     assert info["bytes_per_episode"] * 4 <= info["size_on_disk"]
     assert data_main(["info", str(block_store)]) == 0
     assert "4/4 episodes committed" in capsys.readouterr().out
+
+
+def test_info_counts_the_stored_attempts_by_outcome(block_store, capsys):
+    store = open_store(block_store, mode="r")
+    codes = [int(read_arrays(store, i, ["attempts/reason"])["attempts/reason"][0])
+             for i in range(4)]  # one demonstration per block episode
+    want = {r: codes.count(k) for k, r in enumerate(REASONS) if codes.count(k)}
+    assert data_main(["info", str(block_store), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["attempts"] == want
+    assert data_main(["info", str(block_store)]) == 0
+    assert "4 stored attempts: " + ", ".join(f"{k} {v}" for k, v in want.items()) in \
+        capsys.readouterr().out
 
 
 def _shard_entry(shard_file, n_chunks, k):
