@@ -20,7 +20,7 @@ from tqdm import tqdm
 
 from p2p_bench.methods.base import Method, TrainRequest, need_checkpoint
 from p2p_bench.methods.rollout import Choice, Decider
-from p2p_bench.methods.trainer import loss_metrics, open_training_data, seeded
+from p2p_bench.methods.trainer import loss_metrics, open_training_data, seeded, write_loss_log
 from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.errors import UserError
 from p2p_data.sim.attempt import Attempt
@@ -78,6 +78,7 @@ def train_gt_state(data: list[str], episodes: int, seed: int, steps: int, out: P
     train = GTStateTrainConfig(steps=steps, lr=lr)
     losses = fit_gt_state(model, x, y, train, np.random.default_rng([seed, 0x67747374]))
     metrics = loss_metrics(losses, start, episodes=stores.n_episodes, samples=len(x))
+    write_loss_log(out, losses)
     save_gt_state(out, model, {"train": seed}, stores.identities,
                   {"method": "gt-state", "task": task, "n_demos": stores.n_episodes,
                    "steps": steps, "data": list(data),

@@ -37,6 +37,7 @@ from p2p_bench.methods.trainer import (
     loss_metrics,
     open_training_data,
     seeded,
+    write_loss_log,
 )
 from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.config import require, to_dict
@@ -222,6 +223,7 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
     metrics = loss_metrics(losses, start, **counts, samples=len(buffer), online=online,
                            processes=world.size)
     if world.is_main:
+        write_loss_log(out, losses)
         n_demos = counts["episodes"] if cfg.data else 0
         save_affordance(out, model, {"train": cfg.seed}, data.identities,
                         {**to_dict(cfg), "n_demos": n_demos,

@@ -6,14 +6,18 @@ take the first N committed episodes of each (:func:`first_episodes`: the number 
 build its model under a seeded torch generator (:func:`seeded`), show a step bar with the
 loss (:class:`StepBar`), and record the same metrics (:func:`loss_metrics`: first loss as
 the mean of the first 20 steps, final loss as the mean of the last 50, seconds) and the
-stores' identities (:attr:`TrainingData.identities`) in its checkpoint.
+stores' identities (:attr:`TrainingData.identities`) in its checkpoint. Every step's loss
+goes to a CSV beside the checkpoint (:func:`write_loss_log`: ``NAME.losses.csv`` for
+``NAME.pt``), which ``p2p-bench report --figures`` plots.
 """
 
 from __future__ import annotations
 
+import csv
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
@@ -101,3 +105,28 @@ def loss_metrics(losses: list[float], start: float, **extra: Any) -> dict[str, A
     return {**extra, "first_loss": float(np.mean(losses[:20])) if losses else None,
             "final_loss": float(np.mean(losses[-50:])) if losses else None,
             "seconds": time.perf_counter() - start}
+
+
+LOSS_COLUMNS = ("step", "loss")
+
+
+def loss_log_path(checkpoint: Path) -> Path:
+    """``NAME.losses.csv`` beside ``NAME.pt`` (or ``NAME.part``, renamed alongside)."""
+    return Path(checkpoint).with_suffix(".losses.csv")
+
+
+def write_loss_log(checkpoint: Path, losses: list[float]) -> Path:
+    """Every optimiser step's loss, one row each (``step`` from 0), beside the checkpoint."""
+    path = loss_log_path(checkpoint)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(LOSS_COLUMNS)
+        w.writerows((i, repr(float(x))) for i, x in enumerate(losses))
+    return path
+
+
+def read_loss_log(path: Path) -> list[float]:
+    """The losses of a log written by :func:`write_loss_log`, in step order."""
+    with open(path, newline="") as f:
+        return [float(r["loss"]) for r in csv.DictReader(f)]

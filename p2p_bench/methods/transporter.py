@@ -18,7 +18,13 @@ from tqdm import tqdm
 
 from p2p_bench.methods.base import Method, TrainRequest, need_checkpoint
 from p2p_bench.methods.rollout import Choice, Decider
-from p2p_bench.methods.trainer import StepBar, loss_metrics, open_training_data, seeded
+from p2p_bench.methods.trainer import (
+    StepBar,
+    loss_metrics,
+    open_training_data,
+    seeded,
+    write_loss_log,
+)
 from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.config import to_dict
 from p2p_data.errors import UserError
@@ -72,6 +78,7 @@ def train_transporter(data: list[str], task: str, episodes: int, seed: int,
                              bar)
     bar.close()
     metrics = loss_metrics(losses, start, episodes=stores.n_episodes, samples=len(samples))
+    write_loss_log(out, losses)
     save_transporter(out, model, {"train": seed}, stores.identities,
                      {"method": "transporter", "task": task, "n_demos": stores.n_episodes,
                       "data": list(data), "heightmap": to_dict(hm),

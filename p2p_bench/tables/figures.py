@@ -1,4 +1,4 @@
-"""``p2p-bench report --figures``: success against demos, and Pick2Place's affordance maps.
+"""``p2p-bench report --figures``: success against demos, training curves, affordance maps.
 
 * ``success_vs_demos.png``: Table I's cells, success % against the number of demos (log
   axis) per method, ID solid and OOD dashed, 95% Wilson intervals as error bars; the paper's
@@ -9,6 +9,8 @@
   rendered depth with the best affordance over all grasps (sigmoid of the max logit, colours
   scaled to the episode's range) laid over it and the chosen pixel marked; the title gives
   the outcome.
+* ``training_curves.png``: every training cell's loss per optimiser step, from the loss log
+  beside its checkpoint (``checkpoints/<table>/<cell>.losses.csv``), one panel per table.
 
 Headless (matplotlib's Agg backend).
 """
@@ -26,6 +28,7 @@ import numpy as np
 import torch
 
 from p2p_bench.methods.rollout import Rollout, model_decider, rollout
+from p2p_bench.methods.trainer import read_loss_log
 from p2p_bench.tables.paper import (
     METHOD_LABELS,
     METHOD_ORDER,
@@ -193,11 +196,43 @@ def pick2place_checkpoint(runs: Path, table: str) -> Path | None:
     return found[-1] if found else None
 
 
+def loss_curves(runs: Path) -> dict[str, dict[str, list[float]]]:
+    """Per table, each training cell's loss per step (its checkpoint's loss log,
+    :func:`p2p_bench.methods.trainer.write_loss_log`), by cell name."""
+    out: dict[str, dict[str, list[float]]] = {}
+    for log in sorted((Path(runs) / "checkpoints").glob("*/*.losses.csv")):
+        out.setdefault(log.parent.name, {})[log.name.removesuffix(".losses.csv")] = \
+            read_loss_log(log)
+    return out
+
+
+def training_curves(runs: Path, path: Path) -> plt.Figure | None:
+    """Draw every cell's loss against steps, one panel per table (log scale where all
+    losses are positive); None when no checkpoint has a loss log."""
+    curves = loss_curves(runs)
+    if not curves:
+        return None
+    fig, axes = plt.subplots(1, len(curves), figsize=(5.0 * len(curves), 3.4), squeeze=False)
+    for ax, (table, cells) in zip(axes[0], curves.items(), strict=True):
+        for name, losses in cells.items():
+            ax.plot(np.arange(len(losses)), losses, label=name, linewidth=0.8)
+        positive = all(x > 0 for losses in cells.values() for x in losses)
+        ax.set(xlabel="optimiser step", ylabel="training loss", title=table,
+               yscale="log" if positive else "linear")
+        ax.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return fig
+
+
 def draw_figures(cells: list[Cell], runs: Path, out: Path, episodes: int = 2) -> list[Path]:
     """Every figure the runs folder allows (module docstring); the files written."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     files = [success_vs_demos(cells, out / "success_vs_demos.png")]
+    if training_curves(runs, out / "training_curves.png") is not None:
+        files.append(out / "training_curves.png")
     for table, setting in (("block-insertion", "id"), ("shelf", "full")):
         ckpt = pick2place_checkpoint(Path(runs), table)
         if ckpt is not None:

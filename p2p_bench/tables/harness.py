@@ -12,6 +12,7 @@ The runs folder (``--runs``)::
     run.json                                the profile; a run with another profile refuses
     data/<task>-<setting>-train/            episode stores (p2p-gen's format), made or reused
     checkpoints/<table>/<cell>.pt           one per training cell
+    checkpoints/<table>/<cell>.losses.csv   its loss per optimiser step
     rows/<table>/<method>/<setting>-<cell>.csv   per-episode rows (+ .json: the eval config)
     rows/<table>/<method>/<column>.skip.json     a cell that could not be computed, and why
 

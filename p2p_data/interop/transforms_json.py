@@ -11,8 +11,13 @@ A folder with ``transforms.json``, ``images/frame_NNNNN.png`` (RGB) and
 * ``depth_unit_scale_factor: 0.001`` (metres per depth unit), as nerfstudio reads it.
 
 Real captures (e.g. posed by COLMAP and converted by nerfstudio's ``ns-process-data``) come
-in the same way; depth is then optional. Our pixel-centre convention is OpenCV's (integer
-coordinates), which is what ``cx``, ``cy`` carry.
+in the same way; depth is then optional.
+
+Pixel centres: ours are at integer coordinates (pixel ``(u, v)`` covers ``[u - 0.5, u + 0.5)``,
+:mod:`p2p_data.camera`); nerfstudio, instant-ngp and COLMAP put them at ``+0.5`` (a ray
+through pixel index ``i`` passes ``i + 0.5``), so a centred camera has ``cx = W / 2`` there and
+``(W - 1) / 2`` here. Export adds :data:`PIXEL_CENTRE` to ``cx`` and ``cy``; import subtracts
+it.
 """
 
 from __future__ import annotations
@@ -29,6 +34,8 @@ from p2p_data.sim.captures import CaptureSet
 
 CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
 DEPTH_UNIT = 0.001
+PIXEL_CENTRE = 0.5
+"""Where transforms.json's readers put a pixel's centre, relative to ours (px)."""
 
 
 def export_captures(captures: CaptureSet, folder: Path) -> Path:
@@ -46,10 +53,11 @@ def export_captures(captures: CaptureSet, folder: Path) -> Path:
         Image.fromarray(mm).save(folder / "depth" / name)
         frames.append({"file_path": f"images/{name}", "depth_file_path": f"depth/{name}",
                        "transform_matrix": (np.asarray(T) @ CV_TO_GL).tolist()})
-    meta = {"camera_model": "OPENCV", "fl_x": intr.fx, "fl_y": intr.fy, "cx": intr.cx,
-            "cy": intr.cy, "w": intr.width, "h": intr.height, "k1": 0.0, "k2": 0.0,
-            "p1": 0.0, "p2": 0.0, "depth_unit_scale_factor": DEPTH_UNIT,
-            "near": captures.near, "far": captures.far, "frames": frames}
+    meta = {"camera_model": "OPENCV", "fl_x": intr.fx, "fl_y": intr.fy,
+            "cx": intr.cx + PIXEL_CENTRE, "cy": intr.cy + PIXEL_CENTRE, "w": intr.width,
+            "h": intr.height, "k1": 0.0, "k2": 0.0, "p1": 0.0, "p2": 0.0,
+            "depth_unit_scale_factor": DEPTH_UNIT, "near": captures.near, "far": captures.far,
+            "frames": frames}
     path = folder / "transforms.json"
     path.write_text(json.dumps(meta, indent=1))
     return path
@@ -70,8 +78,8 @@ def import_captures(path: Path) -> CaptureSet:
     try:
         meta = json.loads(path.read_text())
         intr = Intrinsics(int(meta["w"]), int(meta["h"]), float(meta["fl_x"]),
-                          float(meta.get("fl_y", meta["fl_x"])), float(meta["cx"]),
-                          float(meta["cy"]))
+                          float(meta.get("fl_y", meta["fl_x"])),
+                          float(meta["cx"]) - PIXEL_CENTRE, float(meta["cy"]) - PIXEL_CENTRE)
         frames = meta["frames"]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise UserError(f"{path}: not a readable transforms.json ({type(exc).__name__}: "

@@ -87,3 +87,19 @@ def test_the_checkpoint_with_most_demos_is_drawn(tmp_path):
     (d / "transporter-n100-s0.pt").write_bytes(b"")
     assert pick2place_checkpoint(tmp_path, "block-insertion").name == "pick2place-n100-s0.pt"
     assert pick2place_checkpoint(tmp_path, "shelf") is None
+
+
+def test_training_curves_plot_each_checkpoint_s_loss_log(tmp_path):
+    from p2p_bench.methods.trainer import write_loss_log
+    from p2p_bench.tables.figures import loss_curves, training_curves
+
+    d = tmp_path / "checkpoints" / "block-insertion"
+    write_loss_log(d / "pick2place-n10-s0.pt", [3.0, 2.0, 1.5])
+    write_loss_log(d / "gt-state-n10-s0.part", [-1.0, -2.0])  # written aside, then renamed
+    assert loss_curves(tmp_path) == {"block-insertion": {"gt-state-n10-s0": [-1.0, -2.0],
+                                                         "pick2place-n10-s0": [3.0, 2.0, 1.5]}}
+    fig = training_curves(tmp_path, tmp_path / "c.png")
+    lines = {ln.get_label(): list(ln.get_ydata()) for ln in fig.axes[0].get_lines()}
+    assert lines == {"gt-state-n10-s0": [-1.0, -2.0], "pick2place-n10-s0": [3.0, 2.0, 1.5]}
+    assert fig.axes[0].get_yscale() == "linear"  # a negative NLL: no log axis
+    assert training_curves(tmp_path / "empty", tmp_path / "d.png") is None

@@ -3,9 +3,12 @@
 import csv
 import json
 
+import numpy as np
 import pytest
+import torch
 
 from p2p_bench.cli.main import main as bench_main
+from p2p_bench.methods.trainer import loss_log_path, read_loss_log
 from p2p_bench.tables.harness import (
     TrainCell,
     checkpoint_path,
@@ -71,6 +74,12 @@ def block_runs(tmp_path_factory):
 def test_block_smoke_run_writes_every_cell_and_report_fills_table1(block_runs, tmp_path):
     for cell in plan("block-insertion", PROFILES["smoke"], METHOD_ORDER, (0,)):
         assert checkpoint_path(block_runs, cell).exists()
+        # the loss of every optimiser step, beside the checkpoint, matching its metrics
+        losses = read_loss_log(loss_log_path(checkpoint_path(block_runs, cell)))
+        steps = PROFILES["smoke"].train_request(cell.method, "block-insertion", "", 1, 0).steps
+        ckpt = torch.load(checkpoint_path(block_runs, cell), weights_only=True)
+        assert len(losses) == steps, cell
+        assert float(np.mean(losses[-50:])) == pytest.approx(ckpt["metrics"]["final_loss"])
         for setting in ("id", "ood"):
             rows = list(csv.DictReader(open(rows_path(block_runs, cell, setting))))
             assert len(rows) == 1

@@ -10,6 +10,7 @@ from helpers import block_args
 
 from p2p_bench.cli.main import main as bench_main
 from p2p_bench.methods.gt_state import collect_pairs
+from p2p_bench.methods.trainer import loss_log_path, read_loss_log
 from p2p_data.cli.gen import main as gen_main
 from p2p_data.geometry import euler_to_matrix, make_transform
 from p2p_data.store.episodes import committed_episodes, open_store
@@ -95,6 +96,9 @@ def test_train_and_evaluate_gt_state(five_demos, tmp_path, capsys):
     assert "gt-state: 5 successful attempts from 5 stored episodes" in capsys.readouterr().out
     model, meta = load_gt_state(ckpt)
     assert meta["training"]["n_demos"] == 5 and model.cfg.steps == 3
+    losses = read_loss_log(loss_log_path(ckpt))  # every step's NLL, beside the checkpoint
+    assert len(losses) == 20
+    assert np.mean(losses) == pytest.approx(meta["metrics"]["first_loss"])  # first 20 steps
     assert bench_main(["evaluate", "--method", "gt-state", "--task", "block-insertion",
                        "--episodes", "1", "--checkpoint", str(ckpt), "--out", str(rows_csv),
                        "--no-progress"]) == 0
