@@ -48,6 +48,9 @@ class ObjectView:
     rgb: np.ndarray
     camera: Camera
 
+OBJECT_VIEW_NEAR, OBJECT_VIEW_FAR = 0.02, 2.0
+"""Clipping planes of the wrist view (m): its depth lies in [near, far], 0 where nothing."""
+
 
 def object_view(env: SimEnv, body: int, centre: np.ndarray, cfg: ObjectViewConfig
                 ) -> ObjectView:
@@ -57,6 +60,6 @@ def object_view(env: SimEnv, body: int, centre: np.ndarray, cfg: ObjectViewConfi
                                       math.cos(el) * math.sin(az), math.sin(el)])
     centre = np.asarray(centre, dtype=float)
     cam = Camera(Intrinsics.from_fov(cfg.width, cfg.height, cfg.fov_y_deg),
-                 look_at(centre + offset, centre), near=0.02, far=2.0)
+                 look_at(centre + offset, centre), near=OBJECT_VIEW_NEAR, far=OBJECT_VIEW_FAR)
     frame = env.render(cam)
     return ObjectView(depth=frame.depth, mask=frame.seg == body, rgb=frame.rgb, camera=cam)
