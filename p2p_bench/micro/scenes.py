@@ -20,6 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from tqdm import tqdm
 
 from p2p_data.config import require
 from p2p_data.seeding import episode_seed
@@ -99,22 +100,30 @@ def score_scene(scene: Scene, backends: tuple[str, ...], cfg: ScenesBenchConfig
     return out
 
 
-def run_scenes_bench(cfg: ScenesBenchConfig) -> list[SceneScore]:
+def run_scenes_bench(cfg: ScenesBenchConfig, progress: bool | None = None
+                     ) -> list[SceneScore]:
+    """Every task's scores (module docstring); ``progress``: a bar over scenes with the rate
+    (None: only on a terminal)."""
     rows = []
+    bar = tqdm(total=len(TASKS) * cfg.episodes, desc="scenes", unit="scene",
+               disable=None if progress is None else not progress)
     for task, spec in TASKS.items():
         task_cfg = spec.config(spec.settings[0], spec.capture(), SimConfig())
         errs: dict[str, list[np.ndarray]] = {b: [] for b in cfg.backends}
         secs: dict[str, list[float]] = {b: [] for b in cfg.backends}
         for i in range(cfg.episodes):
+            bar.set_postfix(task=task)
             with SimEnv(task_cfg.sim) as env:
                 scene = build_scene(env, task_cfg, episode_seed(cfg.seed, task, "test", i))
                 for name, (e, s) in score_scene(scene, cfg.backends, cfg).items():
                     errs[name].append(e)
                     secs[name].append(s)
+            bar.update()
         for name in cfg.backends:
             e = np.concatenate(errs[name])
             rows.append(SceneScore(task, name, 1000 * float(np.median(e)),
                                    float(np.mean(e < 0.01)), float(np.mean(secs[name]))))
+    bar.close()
     return rows
 
 

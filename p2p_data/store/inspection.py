@@ -6,6 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tqdm import tqdm
+
 from p2p_data.store.commits import array_crc, damaged_markers
 from p2p_data.store.episodes import Store, committed_episodes, disk_bytes, open_store, read_arrays
 
@@ -86,12 +88,14 @@ def _check_episode(store: Store, entry: dict[str, Any]) -> list[str]:
     return problems
 
 
-def verify_store(path: Path) -> VerifyReport:
-    """Decode every committed episode and compare its checksums with its commit marker."""
+def verify_store(path: Path, progress: bool | None = None) -> VerifyReport:
+    """Decode every committed episode and compare its checksums with its commit marker.
+    ``progress``: a bar with the rate in episodes/s (None: only on a terminal)."""
     store = open_store(path, mode="r")
     episodes = committed_episodes(store)
     bad = {}
-    for index in sorted(episodes):
+    for index in tqdm(sorted(episodes), desc="verify", unit="ep",
+                      disable=None if progress is None else not progress):
         problems = _check_episode(store, episodes[index])
         if problems:
             bad[index] = problems

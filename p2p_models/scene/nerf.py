@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 from torch import nn
+from tqdm import tqdm
 
 from p2p_data.camera import Intrinsics
 from p2p_data.config import require
@@ -129,8 +130,12 @@ def _render(field: GridField, o: torch.Tensor, d: torch.Tensor, t: torch.Tensor
 class NeRFScene:
     """The DS-NeRF backend (module docstring)."""
 
-    def __init__(self, config: NeRFConfig | None = None) -> None:
+    def __init__(self, config: NeRFConfig | None = None, progress: bool | None = None
+                 ) -> None:
+        """``progress``: a step bar with the rate and loss while fitting (None: only on a
+        terminal)."""
         self.config = config or NeRFConfig()
+        self.progress = None if progress is None else not progress  # tqdm's disable
         self.field: GridField | None = None
         self.near, self.far = 0.05, 5.0
         self.history: list[float] = []
@@ -166,6 +171,7 @@ class NeRFScene:
             torch.manual_seed(c.seed)
             field = GridField(c, lo, hi).to(dev)
         opt = torch.optim.Adam(field.parameters(), lr=c.lr)
+        bar = tqdm(total=c.steps, desc="NeRF fit", unit="step", disable=self.progress)
         for _ in range(c.steps):
             idx = torch.randint(len(o), (c.batch,), generator=gen).to(dev)
             loss = self._loss(field, o[idx], d[idx], depth[idx], rgb[idx], gen)
@@ -173,8 +179,12 @@ class NeRFScene:
             loss.backward()
             opt.step()
             self.history.append(float(loss.detach()))
+            bar.update()
+            if bar.n % 20 == 0:
+                bar.set_postfix(loss=f"{self.history[-1]:.4f}")
             if time.perf_counter() - start > c.seconds:
                 break
+        bar.close()
         self.field = field.eval()
         self.fit_seconds = time.perf_counter() - start
 

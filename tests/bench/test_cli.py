@@ -199,3 +199,12 @@ def test_bench_latency_smoke(capsys):
     total = float(out.split("maps): ")[1].split()[0])
     # the stages are parts of one scoring (each timed as its best of 3, like the total)
     assert all(0 <= t for t in stages.values()) and stages["object encoder"] <= 2 * total
+
+
+def test_the_scenes_benchmark_shows_progress_with_a_rate(capsys):
+    from p2p_bench.micro.scenes import ScenesBenchConfig, run_scenes_bench
+
+    rows = run_scenes_bench(ScenesBenchConfig(episodes=1, backends=("tsdf",)), progress=True)
+    err = capsys.readouterr().err
+    assert len(rows) == 2 and "scenes" in err and "2/2" in err
+    assert "scene/s" in err or "s/scene" in err

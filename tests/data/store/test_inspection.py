@@ -77,3 +77,12 @@ def test_not_a_store_is_a_one_line_error(tmp_path, capsys):
         assert data_main([cmd, str(tmp_path / "missing")]) == 2
         err = capsys.readouterr().err
         assert "not a pick2place episode store" in err and err.count("\n") == 1
+
+
+def test_verify_shows_progress_with_a_rate(block_store, capsys):
+    from p2p_data.store.inspection import verify_store
+
+    report = verify_store(block_store, progress=True)
+    err = capsys.readouterr().err
+    assert report.checked == 4 and "verify" in err and "4/4" in err
+    assert "ep/s" in err or "s/ep" in err

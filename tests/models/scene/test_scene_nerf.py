@@ -48,3 +48,12 @@ def test_a_short_fit_cuts_the_depth_error_tenfold(tiny):
 def test_render_before_fit_is_an_error():
     with pytest.raises(RuntimeError, match="before fit"):
         NeRFScene().render_depth(None, np.eye(4))
+
+
+def test_fitting_shows_its_steps_with_a_rate(tiny, capsys):
+    caps, _ = tiny
+    scene = NeRFScene(NeRFConfig(steps=4, batch=64, downsample=1), progress=True)
+    scene.fit(caps)
+    err = capsys.readouterr().err
+    assert "NeRF fit" in err and "4/4" in err and ("step/s" in err or "s/step" in err)
+    assert len(scene.history) == 4
