@@ -13,7 +13,8 @@ its 95% Wilson interval is on the pooled counts, and the paper's value and the d
 
 Outputs (in ``--out``): ``table1_block_insertion.csv`` and ``table2_shelf.csv`` (rows: the
 three methods; columns as the paper's; success %, one decimal, empty where not computed) and
-``results_long.csv`` (one row per cell, :data:`LONG_COLUMNS`).
+``results_long.csv`` (one row per cell, :data:`LONG_COLUMNS`). Rows are pooled with a
+pandas ``groupby`` and the tables written from the long frame with ``pivot``.
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import pandas as pd
 
 from p2p_bench.methods.evaluation import COLUMNS as ROW_COLUMNS
 from p2p_bench.methods.evaluation import wilson
@@ -37,6 +40,8 @@ from p2p_bench.tables.paper import (
 )
 from p2p_data.errors import UserError
 
+CSV_LINE_END = "\r\n"
+"""The csv module's line ending, which the committed tables were first written with."""
 LONG_COLUMNS = ("table", "method", "column", "success_pct", "ci_low_pct", "ci_high_pct",
                 "successes", "episodes", "train_seeds", "n_demos", "paper_pct", "diff_pct",
                 "note")
@@ -122,23 +127,33 @@ def read_rows(runs: Path) -> tuple[list[dict[str, str]], dict[tuple[str, str, st
     return rows, skips
 
 
+def _pooled(rows: list[dict[str, str]]) -> pd.DataFrame:
+    """Rows of the paper's cells pooled per (table, method, column): successes, episodes,
+    and the training seeds and demo counts they came from."""
+    df = pd.DataFrame(rows, columns=list(ROW_COLUMNS), dtype=str)
+    df["column"] = [column_of(r) for r in rows]
+    df = df.dropna(subset=["column"]).astype({"success": int})
+    return df.groupby(["table", "method", "column"]).agg(
+        successes=("success", "sum"), episodes=("success", "size"),
+        train_seeds=("train_seed", lambda s: tuple(sorted(set(s)))),
+        n_demos=("n_demos", lambda s: tuple(sorted(set(s)))))
+
+
 def cells(rows: list[dict[str, str]], skips: dict[tuple[str, str, str], str]) -> list[Cell]:
     """Every cell of both tables, in the paper's order, pooled from ``rows``."""
-    groups: dict[tuple[str, str, str], list[dict[str, str]]] = {}
-    for row in rows:
-        col = column_of(row)
-        if col is not None:
-            groups.setdefault((row["table"], row["method"], col), []).append(row)
+    pooled = _pooled(rows)
     out = []
     for table in TABLES:
         for method in METHOD_ORDER:
             for column in COLUMNS[table]:
-                g = groups.get((table, method, column), [])
-                note = "" if g else skips.get((table, method, column),
-                                              "no result rows for this cell in the runs folder")
-                out.append(Cell(table, method, column, sum(int(r["success"]) for r in g),
-                                len(g), tuple(sorted({r["train_seed"] for r in g})),
-                                tuple(sorted({r["n_demos"] for r in g})), note))
+                key = (table, method, column)
+                if key in pooled.index:
+                    p = pooled.loc[key]
+                    out.append(Cell(table, method, column, int(p.successes), int(p.episodes),
+                                    p.train_seeds, p.n_demos, ""))
+                else:
+                    note = skips.get(key, "no result rows for this cell in the runs folder")
+                    out.append(Cell(table, method, column, 0, 0, (), (), note))
     return out
 
 
@@ -161,23 +176,19 @@ def write_tables(all_cells: list[Cell], out: Path) -> list[Path]:
     """The two tables and the long CSV (module docstring); returns the files written."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    long = pd.DataFrame([long_row(c) for c in all_cells], columns=list(LONG_COLUMNS))
     written = []
     for table in TABLES:
+        wide = (long[long["table"] == table]
+                .pivot(index="method", columns="column", values="success_pct")
+                .reindex(index=list(METHOD_ORDER), columns=list(COLUMNS[table])))
+        wide.index = pd.Index([METHOD_LABELS[m] for m in wide.index], name="method")
+        wide.columns.name = None
         path = out / TABLE_FILES[table]
-        with open(path, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(["method", *COLUMNS[table]])
-            for method in METHOD_ORDER:
-                by_col = {c.column: c for c in all_cells
-                          if c.table == table and c.method == method}
-                w.writerow([METHOD_LABELS[method],
-                            *(_fmt(by_col[col].success_pct) for col in COLUMNS[table])])
+        wide.to_csv(path, lineterminator=CSV_LINE_END)
         written.append(path)
     path = out / "results_long.csv"
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=LONG_COLUMNS)
-        w.writeheader()
-        w.writerows(long_row(c) for c in all_cells)
+    long.to_csv(path, index=False, lineterminator=CSV_LINE_END)
     return [*written, path]
 
 

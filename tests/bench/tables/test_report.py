@@ -131,3 +131,15 @@ def test_bad_runs_folders_are_one_line_errors(tmp_path, capsys, make, match):
     assert bench_main(["report", "--runs", str(d)]) == 2
     err = capsys.readouterr().err
     assert match in err and "Traceback" not in err
+
+
+def test_the_committed_tables_are_what_the_committed_rows_give(tmp_path):
+    """results/cpu's CSVs are regenerated, byte for byte, by ``p2p-bench report`` from the
+    rows committed beside them (so a table cell never drifts from its rows)."""
+    from pathlib import Path
+
+    runs = Path(__file__).resolve().parents[3] / "results" / "cpu"
+    cells, files, _ = report(runs, tmp_path)
+    assert len(cells) == 24
+    for f in files:
+        assert f.read_bytes() == (runs / f.name).read_bytes(), f.name
