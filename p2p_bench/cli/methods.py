@@ -7,6 +7,7 @@ from pathlib import Path
 
 from p2p_bench.methods import METHODS, TRAIN_METHODS, TrainRequest, get_method
 from p2p_bench.methods.evaluation import EvalConfig, evaluate, summarise
+from p2p_data.cli.common import add_test_objects, ycb_root
 from p2p_data.generation.config import TASK_NAMES
 from p2p_models.pick2place.training import AffordanceTrainConfig
 
@@ -71,6 +72,7 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--seed", type=int, default=d.seed, help="base seed of the test split")
     ev.add_argument("--checkpoint", type=Path, help="made by p2p-bench train")
     ev.add_argument("--out", type=Path, required=True, help="CSV of per-episode results")
+    add_test_objects(ev)
     ev.add_argument("--no-progress", action="store_true", help="no progress bars")
     ev.set_defaults(func=_evaluate)
 
@@ -89,7 +91,8 @@ def _train(args: argparse.Namespace) -> None:
 
 def _evaluate(args: argparse.Namespace) -> None:
     cfg = EvalConfig(task=args.task, setting=args.setting, episodes=args.episodes,
-                     seed=args.seed, method=args.method)
+                     seed=args.seed, method=args.method, test_set=args.test_set,
+                     ycb_root=ycb_root(args))
     rows = evaluate(cfg, args.checkpoint, args.out, progress=not args.no_progress)
     print(f"{args.method} on {cfg.task} {cfg.gen_config().setting}: {summarise(rows)}; "
           f"rows {args.out}")

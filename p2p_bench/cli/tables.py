@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from p2p_bench.tables.harness import run_table
+from p2p_bench.tables.harness import TestObjects, run_table
 from p2p_bench.tables.paper import METHOD_ORDER, TABLES
 from p2p_bench.tables.profiles import PROFILES
 from p2p_bench.tables.report import markdown, report
+from p2p_data.cli.common import add_test_objects, ycb_root
 from p2p_data.errors import UserError
 
 
@@ -32,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     ru.add_argument("--runs", type=Path, help="runs folder (default: runs/<profile>)")
     ru.add_argument("--hours", type=float, help="start no new stage after this many hours; "
                     "rerun the same command to continue")
+    add_test_objects(ru)
     ru.add_argument("--no-progress", action="store_true", help="no progress bars")
     ru.set_defaults(func=_run)
     rp = sub.add_parser("report", help="the paper's tables as CSV from a runs folder",
@@ -54,7 +56,8 @@ def _run(args: argparse.Namespace) -> None:
     runs = args.runs or Path("runs") / args.profile
     c = run_table(args.table, PROFILES[args.profile], runs, tuple(args.methods),
                   None if args.seeds is None else tuple(args.seeds), args.hours,
-                  progress=not args.no_progress)
+                  progress=not args.no_progress,
+                  objects=TestObjects(args.test_set, ycb_root(args)))
     left = (f"; {c['left']} left for a later run (rerun the same command)" if c["left"]
             else "")
     print(f"{args.table} ({args.profile}): {c['run']} evaluations run, {c['cached']} kept "

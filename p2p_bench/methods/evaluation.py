@@ -52,18 +52,21 @@ class EvalConfig:
     episodes: int = 20
     seed: int = 0
     method: str = "pick2place"
+    test_set: str = ""
+    """The test episodes' object set where the task has one (shelf: ``ycb-like`` or
+    ``ycb``); empty: the task's default."""
+    ycb_root: str = ""
 
     def __post_init__(self) -> None:
         require(self.episodes >= 1, f"episodes must be >= 1, got {self.episodes}")
         require(self.method in METHODS, f"method must be one of {METHODS}, got "
                 f"{self.method!r}")
-        GenConfig(task=self.task, n=self.episodes, split="test", setting=self.setting,
-                  seed=self.seed)  # validates task and setting
+        self.gen_config()  # validates task, setting and test set
         get_method(self.method).check_task(self.task)
 
     def gen_config(self) -> GenConfig:
         return GenConfig(task=self.task, n=self.episodes, split="test", setting=self.setting,
-                         seed=self.seed)
+                         seed=self.seed, test_set=self.test_set, ycb_root=self.ycb_root)
 
 
 def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -82,7 +85,7 @@ def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool
     decider, ckpt = get_method(cfg.method).decider(cfg.task, checkpoint)
     gen = cfg.gen_config()
     task_cfg = gen.task_config()
-    lib, rows = ObjectLibrary("hull"), []
+    lib, rows = gen.task_spec.library(task_cfg) or ObjectLibrary("hull"), []
     bar = tqdm(range(cfg.episodes), desc=f"evaluate {cfg.task} {gen.setting}", unit="ep",
                disable=not progress)
     for i in bar:

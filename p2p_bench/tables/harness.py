@@ -102,16 +102,29 @@ def write_skip(runs: Path, table: str, method: str, column: str, reason: str) ->
                                 "reason": reason}, indent=2) + "\n")
 
 
-def claim_runs(runs: Path, profile: Profile) -> None:
-    """Create ``runs`` for ``profile``, or check that it was made with the same one."""
+@dataclass(frozen=True)
+class TestObjects:
+    """The test episodes' object set (a task with object sets: shelf ``ycb-like``, the
+    default, or ``ycb`` from ``ycb_root``)."""
+
+    test_set: str = ""
+    ycb_root: str = ""
+
+
+def claim_runs(runs: Path, profile: Profile, objects: TestObjects = TestObjects()) -> None:
+    """Create ``runs`` for ``profile`` (and test objects), or check that it was made with the
+    same ones."""
     meta = runs / "run.json"
-    want = {"profile": to_dict(profile)}
+    want: dict = {"profile": to_dict(profile)}
+    if objects.test_set:
+        want["test_objects"] = to_dict(objects)
     if meta.exists():
         had = json.loads(meta.read_text())
         if had != want:
             raise UserError(f"{runs} holds runs of profile {had['profile']['name']!r} with "
-                            f"other sizes; mixing them would pool unlike results. Use another "
-                            f"--runs folder")
+                            f"other sizes or test objects ({had.get('test_objects', 'default')})"
+                            f"; mixing them would pool unlike results. Use another --runs "
+                            f"folder")
         return
     runs.mkdir(parents=True, exist_ok=True)
     meta.write_text(json.dumps(want, indent=2) + "\n")
@@ -141,11 +154,11 @@ def train_cell(cell: TrainCell, store: Path, profile: Profile, out: Path,
 
 
 def evaluate_cell(cell: TrainCell, setting: str, ckpt: Path, profile: Profile, out: Path,
-                  progress: bool) -> None:
+                  progress: bool, objects: TestObjects = TestObjects()) -> None:
     """Evaluate one checkpoint on one setting's test episodes into ``out`` (aside, renamed)."""
     part = out.with_suffix(".part")
     cfg = EvalConfig(task=cell.table, setting=setting, episodes=profile.test_episodes,
-                     method=cell.method)
+                     method=cell.method, test_set=objects.test_set, ycb_root=objects.ycb_root)
     evaluate(cfg, ckpt, part, progress)
     os.replace(part, out)
 
@@ -194,11 +207,7 @@ def _hms(s: float) -> str:
     return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
 
 
-def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...] = METHOD_ORDER,
-              seeds: tuple[int, ...] | None = None, hours: float | None = None,
-              progress: bool = True, say: Callable[[str], None] = _say) -> dict[str, int]:
-    """Every cell of ``table`` (module docstring); counts of stages run, cached, skipped and
-    left for a later run."""
+def _check_table(table: str, profile: Profile, methods: tuple[str, ...]) -> None:
     if table not in COLUMNS:
         raise UserError(f"table must be one of {', '.join(COLUMNS)}, got {table!r}")
     bad = [m for m in methods if m not in METHOD_ORDER]
@@ -208,8 +217,19 @@ def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...]
     if demos and not set(profile.demos) <= set(demos):
         raise UserError(f"{table}'s table has {', '.join(map(str, demos))} demos; profile "
                         f"asks {profile.demos}")
+
+
+def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...] = METHOD_ORDER,
+              seeds: tuple[int, ...] | None = None, hours: float | None = None,
+              progress: bool = True, say: Callable[[str], None] = _say,
+              objects: TestObjects = TestObjects()) -> dict[str, int]:
+    """Every cell of ``table`` (module docstring); counts of stages run, cached, skipped and
+    left for a later run. ``objects``: the test episodes' object set (validated up front)."""
+    _check_table(table, profile, methods)
+    EvalConfig(task=table, method=methods[0], test_set=objects.test_set,
+               ycb_root=objects.ycb_root).gen_config().task_config()
     runs, seeds = Path(runs), tuple(seeds if seeds is not None else profile.seeds)
-    claim_runs(runs, profile)
+    claim_runs(runs, profile, objects)
     skip_unplanned(runs, table, profile, methods)
     settings = SETTINGS[table]
     cells = plan(table, profile, methods, seeds)
@@ -248,7 +268,7 @@ def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...]
             else:
                 bar.stage(f"evaluate {cell.name} on {table} {s}, {profile.test_episodes} "
                           f"episodes")
-                evaluate_cell(cell, s, ckpt, profile, out, progress)
+                evaluate_cell(cell, s, ckpt, profile, out, progress, objects)
                 # an earlier run's reason for this cell's emptiness no longer holds
                 skip_path(runs, table, cell.method, cell.column(s)).unlink(missing_ok=True)
                 bar.worked += 1

@@ -55,12 +55,15 @@ class ObjectLibrary:
     """Prepared objects by ``(set, name)``, memoised in this instance and cached on disk."""
 
     def __init__(self, collision: Collision = "hull", cache_dir: Path | None = None,
-                 decomposition: DecompositionConfig | None = None) -> None:
+                 decomposition: DecompositionConfig | None = None,
+                 ycb_root: Path | str | None = None) -> None:
+        """``ycb_root``: the YCB folder that ``ycb`` objects are read from."""
         if collision not in ("hull", "coacd"):
             raise ValueError(f"collision must be 'hull' or 'coacd', got {collision!r}")
         self.collision = collision
         self.cache_dir = Path(cache_dir or default_cache_dir())
         self.decomposition = decomposition or DecompositionConfig()
+        self.ycb_root = Path(ycb_root) if ycb_root else None
         self._objects: dict[tuple[str, str], LibraryObject] = {}
 
     def get(self, set_name: str, name: str) -> LibraryObject:
@@ -71,7 +74,7 @@ class ObjectLibrary:
         return self._objects[key]
 
     def _make(self, set_name: str, name: str) -> LibraryObject:
-        mesh, scale = load_object(set_name, name)
+        mesh, scale = load_object(set_name, name, self.ycb_root)
         prepared = prepare_mesh(mesh, f"{set_name}/{name}", scale)
         folder = (self.cache_dir / "objects" / self.collision
                   / mesh_hash(prepared.mesh, repr(self.decomposition)))

@@ -7,7 +7,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from p2p_data.cli.common import run
+from p2p_data.cli.common import add_test_objects, run, ycb_root
 from p2p_data.config import to_json
 from p2p_data.generation.config import SETTINGS, TASK_NAMES, GenConfig
 from p2p_data.generation.generate import GenSummary, RunOptions, default_workers, generate
@@ -53,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="episodes per shard file (the unit of writing and committing)")
     p.add_argument("--renderer", choices=("auto", "tiny", "egl"), default="auto",
                    help="pybullet renderer: tiny (CPU), egl (OpenGL), auto (egl with a GPU)")
+    add_test_objects(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="make the shards on this Dask scheduler's workers (e.g. "
@@ -69,7 +70,8 @@ def config_from_args(args: argparse.Namespace) -> tuple[GenConfig, RunOptions]:
                     seed=args.seed, views=args.views, width=args.width, height=args.height,
                     attempts=-1 if args.attempts is None else args.attempts,
                     episodes_per_shard=args.shard_size,
-                    renderer=resolve_renderer(args.renderer))
+                    renderer=resolve_renderer(args.renderer), test_set=args.test_set,
+                    ycb_root=ycb_root(args))
     out = args.out or Path("datasets") / f"{cfg.task}-{cfg.setting}-{cfg.split}"
     return cfg, RunOptions(out=out, workers=args.workers, resume=args.resume,
                            overwrite=args.overwrite, progress=not args.no_progress,
@@ -91,6 +93,8 @@ def _handle(args: argparse.Namespace) -> int:
                  else f"with {opts.workers} workers")
         print(f"{opts.out}: {cfg.n} episodes in {cfg.n_shards} shards {where}\n{to_json(cfg)}")
         return 0
+    for line in cfg.task_spec.pool_notes(cfg.task_config(), cfg.split):
+        print(line)  # objects of the set that cannot serve, and why
     try:
         summary = generate(cfg, opts)
     except KeyboardInterrupt:

@@ -56,6 +56,11 @@ class GenConfig:
     """Episodes in one shard file; one writer writes a shard whole, then commits it."""
     renderer: str = "tiny"
     """``tiny`` or ``egl``: the renderer that made the pixels (they differ between the two)."""
+    test_set: str = ""
+    """The object set of test episodes, for tasks that have one (shelf: ``ycb-like``, the
+    default, or ``ycb``); empty means the task's default."""
+    ycb_root: str = ""
+    """The YCB folder (standard layout) for ``test_set="ycb"``."""
 
     def __post_init__(self) -> None:
         require(self.task in TASKS, f"unknown task {self.task!r}; one of "
@@ -68,6 +73,9 @@ class GenConfig:
         require(self.setting in task.settings, f"setting {self.setting!r} is not one of "
                 f"{self.task}'s: {', '.join(task.settings)}")
         require(self.split in SPLITS, f"split must be one of {SPLITS}, got {self.split!r}")
+        require(not self.test_set or self.test_set in task.test_sets, f"test set "
+                f"{self.test_set!r} is not one of {self.task}'s: "
+                f"{', '.join(task.test_sets) or 'none (its objects are fixed)'}")
         require(self.n >= 1, f"n must be >= 1, got {self.n}")
         require(self.seed >= 0, f"seed must be >= 0, got {self.seed}")
         require(self.attempts <= 64, f"attempts must be at most 64, got {self.attempts}")
@@ -103,7 +111,8 @@ class GenConfig:
     def task_config(self) -> Any:
         """The task config every episode is built from."""
         sim = SimConfig(renderer=self.renderer)  # type: ignore[arg-type]
-        return self.task_spec.config(self.setting, self.capture, sim)
+        return self.task_spec.config(self.setting, self.capture, sim, self.test_set,
+                                     self.ycb_root)
 
     def layout(self) -> StoreLayout:
         """Every size of the store this config makes (:mod:`p2p_data.store.schema`)."""

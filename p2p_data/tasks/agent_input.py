@@ -25,6 +25,7 @@ import trimesh
 
 from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.camera import Camera, Intrinsics
+from p2p_data.config import from_dict
 from p2p_data.geometry import pose_to_matrix
 from p2p_data.sim.captures import CaptureSet
 from p2p_data.store.episodes import Store, committed_episodes, read_arrays
@@ -114,6 +115,8 @@ def from_store(store: Store, index: int, library: ObjectLibrary | None = None) -
     ov = store.attrs["task_config"]["object_view"]
     intr = Intrinsics.from_fov(ov["width"], ov["height"], ov["fov_y_deg"])
     target = {k: v for k, v in a.items() if k.startswith("target/")}
+    if library is None:  # the objects the store's task config names (a YCB folder, say)
+        library = spec.library(from_dict(spec.config_type, store.attrs["task_config"]))
     truth = _stored_truth(store, a, entry["meta"], library or ObjectLibrary("hull"))
     return AgentInput(task, int(a["episode/seed"]), _stored_captures(store, a),
                       decode_depth(a["object_view/depth"]), a["object_view/mask"].astype(bool),

@@ -94,14 +94,19 @@ class Task(ABC):
     """What the task's target box is called in pictures."""
     support_z: float
     """Height (m) of the surface the object to place stands on."""
+    test_sets: tuple[str, ...] = ()
+    """Object sets the task's test episodes can draw from (the first is the default);
+    empty for a task with fixed objects."""
 
     @abstractmethod
     def capture(self) -> CaptureConfig:
         """The task's capture rig at its default view count and resolution."""
 
     @abstractmethod
-    def config(self, setting: str, capture: CaptureConfig, sim: SimConfig) -> Any:
-        """The task config of ``setting``, with this capture rig and simulator."""
+    def config(self, setting: str, capture: CaptureConfig, sim: SimConfig, test_set: str = "",
+               ycb_root: str = "") -> Any:
+        """The task config of ``setting``, with this capture rig and simulator; ``test_set``
+        (one of :attr:`test_sets`; empty: the default) and the YCB folder it may need."""
 
     @abstractmethod
     def build_scene(self, env: SimEnv, config: Any, seed: int,
@@ -133,6 +138,11 @@ class Task(ABC):
     def stored_object_mesh(self, task_state: dict[str, Any], library: ObjectLibrary
                            ) -> trimesh.Trimesh:
         """The same mesh from a stored episode's task state."""
+
+    def pool_notes(self, config: Any, split: str) -> list[str]:
+        """Lines worth printing before generating ``split``: objects of its set that cannot
+        serve, with their reasons (none for a task with fixed objects)."""
+        return []
 
 
 def observe(scene: Any) -> Observation:

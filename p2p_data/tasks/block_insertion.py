@@ -282,7 +282,10 @@ class BlockInsertion(Task):
     def capture(self) -> CaptureConfig:
         return CaptureConfig()
 
-    def config(self, setting: str, capture: CaptureConfig, sim: SimConfig) -> BlockTaskConfig:
+    def config(self, setting: str, capture: CaptureConfig, sim: SimConfig, test_set: str = "",
+               ycb_root: str = "") -> BlockTaskConfig:
+        require(not test_set and not ycb_root, "block insertion has no object sets: drop "
+                "--test-set and --ycb-root")
         return BlockTaskConfig(distribution=setting, capture=capture,  # type: ignore[arg-type]
                                sim=sim)
 

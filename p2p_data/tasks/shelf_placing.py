@@ -24,6 +24,7 @@ from p2p_data.tasks.shelf_scene import (
     ShelfScene,
     ShelfTaskConfig,
     build_shelf_scene,
+    object_pool,
 )
 
 
@@ -42,19 +43,22 @@ class ShelfPlacing(Task):
     """The widest shelf and the side table, floor to above the roof."""
     target_label = "target region"
     support_z = float(TABLE_TOP)
+    test_sets = ("ycb-like", "ycb")
 
     def capture(self) -> CaptureConfig:
         return SHELF_CAPTURE
 
-    def config(self, setting: str, capture: CaptureConfig, sim: SimConfig) -> ShelfTaskConfig:
-        return ShelfTaskConfig(limited_workspace=setting == "limited", capture=capture, sim=sim)
+    def config(self, setting: str, capture: CaptureConfig, sim: SimConfig, test_set: str = "",
+               ycb_root: str = "") -> ShelfTaskConfig:
+        return ShelfTaskConfig(limited_workspace=setting == "limited", capture=capture, sim=sim,
+                               test_set=test_set or self.test_sets[0], ycb_root=ycb_root)
 
     def build_scene(self, env: SimEnv, config: ShelfTaskConfig, seed: int,
                     library: ObjectLibrary | None = None) -> ShelfScene:
         return build_shelf_scene(env, config, seed, library)
 
     def library(self, config: ShelfTaskConfig) -> ObjectLibrary:
-        return ObjectLibrary(config.collision)
+        return ObjectLibrary(config.collision, ycb_root=config.ycb_root or None)
 
     def target_specs(self) -> list[ArraySpec]:
         return [ArraySpec("target/T_world_region", (4, 4), "float64", "m",
@@ -74,6 +78,13 @@ class ShelfPlacing(Task):
     def target_box(self, arrays: dict[str, np.ndarray]) -> OrientedBox:
         return OrientedBox(arrays["target/T_world_region"],
                            arrays["target/region_half_extents"])
+
+    def pool_notes(self, config: ShelfTaskConfig, split: str) -> list[str]:
+        set_name, usable, refused = object_pool(config, split, self.library(config))
+        if not refused:
+            return []
+        return [f"{set_name}: {len(usable)} objects can serve, {len(refused)} cannot:",
+                *(f"  {name}: {why}" for name, why in refused.items())]
 
     def stored_object_mesh(self, task_state: dict, library: ObjectLibrary) -> trimesh.Trimesh:
         set_name, name = task_state["target_object"].split("/", 1)

@@ -15,7 +15,9 @@ World frame
 Randomizations (from the episode's Generator, in this order)
     * the shelf: :func:`p2p_data.assets.shelf.sample_shelf`;
     * the object to place: uniform from the first ``pool`` items of the split's set
-      (train seeds: ``synthetic`` train items; test seeds: ``ycb-like`` test items), colour
+      (train seeds: ``synthetic`` train items; test seeds: ``ycb-like`` test items, or with
+      ``test_set="ycb"`` the objects of a YCB folder that can serve, :func:`object_pool`),
+      colour
       RGB U[0.2, 1] each, orientation uniform on SO(3), x U[0.38, 0.52] m, y U[-0.62, -0.48]
       m, dropped 5 mm above the table and settled;
     * clutter: N objects, N uniform in [5, 7] (train) or [5, 9] (test), each uniform from the
@@ -42,12 +44,15 @@ Success Conditions (after the attempt of :mod:`p2p_data.sim.attempt` with ``on_c
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import trimesh
 
+from p2p_data.assets.meshes import MeshError
 from p2p_data.assets.object_library import LibraryObject, ObjectLibrary
 from p2p_data.assets.object_sets import SETS, object_names
+from p2p_data.assets.shapes import GRASP_WIDTH, MAX_EXTENT, MIN_EXTENT
 from p2p_data.assets.shelf import ShelfParams, add_shelf, sample_shelf, shelf_boxes, target_region
 from p2p_data.config import require, to_dict
 from p2p_data.errors import UserError
@@ -85,6 +90,8 @@ class ShelfTaskConfig:
     n_objects_test: tuple[int, int] = (5, 9)
     pool: int = 64
     """Items of the split's set that objects are drawn from."""
+    ycb_root: str = ""
+    """The YCB folder (standard layout) when ``test_set`` is ``ycb``."""
     collision: str = "hull"
     """Object collision geometry: ``hull`` or ``coacd`` (:mod:`p2p_data.assets.object_library`)."""
     displace_tol: float = 0.02
@@ -98,9 +105,13 @@ class ShelfTaskConfig:
     sim: SimConfig = field(default_factory=SimConfig)
 
     def __post_init__(self) -> None:
-        for s in (self.train_set, self.test_set):
-            require(s in ("synthetic", "ycb-like"), f"object set {s!r} is not procedural; use "
-                    f"synthetic or ycb-like (known sets: {', '.join(SETS)})")
+        require(self.train_set in ("synthetic", "ycb-like"), f"training set "
+                f"{self.train_set!r} is not procedural; use synthetic or ycb-like")
+        require(self.test_set in ("synthetic", "ycb-like", "ycb"), f"test set "
+                f"{self.test_set!r} is not one of synthetic, ycb-like, ycb (known sets: "
+                f"{', '.join(SETS)})")
+        require(self.test_set != "ycb" or bool(self.ycb_root), "the ycb test set needs its "
+                "folder: give --ycb-root DIR")
         for lo, hi in (self.n_objects_train, self.n_objects_test):
             require(0 <= lo <= hi <= 12, f"object counts must satisfy 0 <= lo <= hi <= 12, got "
                     f"({lo}, {hi})")
@@ -191,9 +202,46 @@ def _clear(env: SimEnv, body: int, others: list[int], gap: float) -> bool:
     return not any(c.getClosestPoints(body, o, gap) for o in others)
 
 
-def _pool(cfg: ShelfTaskConfig, split: str) -> tuple[str, list[str]]:
+def refusal(mesh: trimesh.Trimesh) -> str | None:
+    """Why an object cannot serve on the shelf (too thick for the gripper, too large for a
+    level, too thin to grasp), or None when it can (the procedural sets' own limits)."""
+    ext = np.sort(mesh.bounding_box_oriented.primitive.extents)
+    if ext[0] > GRASP_WIDTH:
+        return f"thinnest side {1000 * ext[0]:.0f} mm > the gripper's {1000 * GRASP_WIDTH:.0f} mm"
+    if ext[-1] > MAX_EXTENT:
+        return f"longest side {1000 * ext[-1]:.0f} mm > a level's {1000 * MAX_EXTENT:.0f} mm"
+    if ext[0] < MIN_EXTENT:
+        return f"thinnest side {1000 * ext[0]:.0f} mm < {1000 * MIN_EXTENT:.0f} mm to grasp"
+    return None
+
+
+def object_pool(cfg: ShelfTaskConfig, split: str, lib: ObjectLibrary
+                ) -> tuple[str, list[str], dict[str, str]]:
+    """The split's set, the items objects are drawn from, and (for ``ycb``, whose objects
+    are not made to fit) every item refused with its reason."""
     set_name = cfg.train_set if split == "train" else cfg.test_set
-    return set_name, object_names(set_name, split, n=cfg.pool)
+    names = object_names(set_name, split, n=cfg.pool, root=Path(cfg.ycb_root) if
+                         cfg.ycb_root else None)
+    if set_name != "ycb":
+        return set_name, names, {}
+    refused = {}
+    for name in names:
+        try:
+            why = refusal(lib.get(set_name, name).mesh)
+        except MeshError as exc:
+            why = f"mesh rejected: {exc}"
+        if why is not None:
+            refused[name] = why
+    usable = [n for n in names if n not in refused]
+    if len(usable) < 2:
+        raise UserError(f"only {len(usable)} of {len(names)} YCB objects can serve on the "
+                        f"shelf; refused: " + "; ".join(f"{k} ({v})" for k, v in refused.items()))
+    return set_name, usable, refused
+
+
+def _pool(cfg: ShelfTaskConfig, split: str, lib: ObjectLibrary) -> tuple[str, list[str]]:
+    set_name, names, _ = object_pool(cfg, split, lib)
+    return set_name, names
 
 
 def _place_target(env: SimEnv, lib: ObjectLibrary, rng: np.random.Generator, obj: LibraryObject
@@ -245,7 +293,7 @@ def _fill_shelf(env: SimEnv, lib: ObjectLibrary, rng: np.random.Generator, cfg: 
                 split: str, region: OrientedBox, board_top: float, fixed: list[int]
                 ) -> tuple[int, LibraryObject, list[tuple[int, LibraryObject]]] | None:
     """One draw of the object to place and the clutter; None (all removed) if rejected."""
-    set_name, names = _pool(cfg, split)
+    set_name, names = _pool(cfg, split, lib)
     lo, hi = cfg.n_objects_train if split == "train" else cfg.n_objects_test
     k = int(rng.integers(len(names)))
     target_obj = lib.get(set_name, names[k])
@@ -275,7 +323,7 @@ def build_shelf_scene(env: SimEnv, cfg: ShelfTaskConfig, seed: int,
     """Add floor, shelf, table, objects and gripper to an empty ``env`` for episode ``seed``."""
     rng = np.random.default_rng(seed)
     split = split_of_seed(seed)
-    lib = library or ObjectLibrary(cfg.collision)
+    lib = library or ObjectLibrary(cfg.collision, ycb_root=cfg.ycb_root or None)
     floor = env.add_plane(0.0, half_size=3.0)
     params = sample_shelf(rng)
     T_shelf = make_transform(translation=(0.0, params.depth / 2, 0.0))

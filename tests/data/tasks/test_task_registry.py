@@ -82,7 +82,7 @@ class _Stacking(Task):
     def capture(self):
         return CaptureConfig()
 
-    def config(self, setting, capture, sim):
+    def config(self, setting, capture, sim, test_set="", ycb_root=""):
         return SimpleNamespace(setting=setting, object_view=ObjectViewConfig())
 
     def build_scene(self, env, config, seed, library=None):
