@@ -50,6 +50,10 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     tr.add_argument("--updates", type=int, default=d.updates_per_episode,
                     help="optimiser steps after each online episode")
     tr.add_argument("--out", type=Path, required=True, help="checkpoint file to write")
+    tr.add_argument("--tensorboard", default="", metavar="DIR",
+                    help="also write the loss curve as TensorBoard scalars under DIR/<checkpoint "
+                         "name> (pip install 'pick2place[tensorboard]'); the CSV beside the "
+                         "checkpoint is always written")
     tr.add_argument("--no-progress", action="store_true", help="no progress bars")
     tr.set_defaults(func=_train)
 
@@ -83,7 +87,8 @@ def _train(args: argparse.Namespace) -> None:
                        episodes=args.episodes, seed=args.seed, steps=args.steps, lr=args.lr,
                        batch=args.batch, augment=not args.no_augment,
                        online_episodes=args.online, online_setting=args.setting,
-                       epsilon=args.epsilon, updates_per_episode=args.updates)
+                       epsilon=args.epsilon, updates_per_episode=args.updates,
+                       tensorboard=args.tensorboard)
     metrics = method.train(req, args.out, progress=not args.no_progress)
     if metrics.get("is_main", True):
         print(method.describe(metrics, args.out))

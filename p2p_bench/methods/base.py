@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from p2p_bench.methods.rollout import Decider
+from p2p_bench.methods.trainer import loss_log_path, read_loss_log, write_tensorboard
 from p2p_data.errors import UserError
 
 
@@ -39,6 +40,9 @@ class TrainRequest:
     online_setting: str = "full"
     epsilon: float = 0.3
     updates_per_episode: int = 10
+    tensorboard: str = ""
+    """A folder to write the loss curve to as TensorBoard scalars (empty: none); the CSV
+    beside the checkpoint is always written."""
 
 
 class Method(ABC):
@@ -60,7 +64,11 @@ class Method(ABC):
         if not req.data and not req.online_episodes:
             raise UserError(f"{self.name}: nothing to train on: give --data STORE (p2p-gen "
                             f"makes one)" + (" or --online N" if self.learns_online else ""))
-        return self._train(req, out, progress)
+        metrics = self._train(req, out, progress)
+        if req.tensorboard and metrics.get("is_main", True):
+            write_tensorboard(Path(req.tensorboard), Path(out).stem,
+                              read_loss_log(loss_log_path(out)))
+        return metrics
 
     @abstractmethod
     def _train(self, req: TrainRequest, out: Path, progress: bool) -> dict[str, Any]:

@@ -130,3 +130,16 @@ def read_loss_log(path: Path) -> list[float]:
     """The losses of a log written by :func:`write_loss_log`, in step order."""
     with open(path, newline="") as f:
         return [float(r["loss"]) for r in csv.DictReader(f)]
+
+
+def write_tensorboard(log_dir: Path, run: str, losses: list[float]) -> None:
+    """The losses as TensorBoard scalars ``loss/train`` of run ``run`` under ``log_dir``
+    (``tensorboard --logdir DIR`` shows them); needs the optional ``tensorboard`` package."""
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        raise UserError("--tensorboard needs the tensorboard package: pip install "
+                        "'pick2place[tensorboard]'") from None
+    with SummaryWriter(log_dir=str(Path(log_dir) / run)) as w:
+        for i, x in enumerate(losses):
+            w.add_scalar("loss/train", x, i)

@@ -104,3 +104,18 @@ def test_train_and_evaluate_gt_state(five_demos, tmp_path, capsys):
                        "--no-progress"]) == 0
     row = next(csv.DictReader(rows_csv.open()))
     assert row["method"] == "gt-state" and row["n_demos"] == "5" and row["success"] in ("0", "1")
+
+
+def test_the_loss_curve_goes_to_tensorboard_too(five_demos, tmp_path, capsys):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    ckpt, tb = tmp_path / "gt.pt", tmp_path / "tb"
+    assert bench_main(["train", "--method", "gt-state", "--data", str(five_demos),
+                       "--steps", "12", "--out", str(ckpt), "--tensorboard", str(tb),
+                       "--no-progress"]) == 0
+    events = EventAccumulator(str(tb / "gt"))
+    events.Reload()
+    scalars = events.Scalars("loss/train")
+    assert [s.step for s in scalars] == list(range(12))
+    assert np.allclose([s.value for s in scalars], read_loss_log(loss_log_path(ckpt)),
+                       rtol=1e-6)  # the same curve as the CSV (float32 in the event file)
