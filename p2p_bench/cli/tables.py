@@ -34,6 +34,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     ru.add_argument("--hours", type=float, help="start no new stage after this many hours; "
                     "rerun the same command to continue")
     add_test_objects(ru)
+    ru.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="run each cell (training, then its evaluations) as one task on this "
+                         "Dask scheduler's workers (tcp://HOST:8786); they must reach --runs "
+                         "at the same path. pip install 'pick2place[cluster]'")
     ru.add_argument("--no-progress", action="store_true", help="no progress bars")
     ru.set_defaults(func=_run)
     rp = sub.add_parser("report", help="the paper's tables as CSV from a runs folder",
@@ -57,7 +61,7 @@ def _run(args: argparse.Namespace) -> None:
     c = run_table(args.table, PROFILES[args.profile], runs, tuple(args.methods),
                   None if args.seeds is None else tuple(args.seeds), args.hours,
                   progress=not args.no_progress,
-                  objects=TestObjects(args.test_set, ycb_root(args)))
+                  objects=TestObjects(args.test_set, ycb_root(args)), scheduler=args.scheduler)
     left = (f"; {c['left']} left for a later run (rerun the same command)" if c["left"]
             else "")
     print(f"{args.table} ({args.profile}): {c['run']} evaluations run, {c['cached']} kept "

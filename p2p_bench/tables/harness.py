@@ -38,6 +38,7 @@ from p2p_bench.tables.paper import COLUMNS, METHOD_ORDER, PAPER_TABLES
 from p2p_bench.tables.profiles import Profile
 from p2p_data.config import to_dict
 from p2p_data.errors import UserError
+from p2p_data.generation.cluster import dask_client
 from p2p_data.generation.config import SETTINGS, GenConfig
 from p2p_data.generation.generate import RunOptions, default_workers, generate
 from p2p_data.tasks import get_task
@@ -130,15 +131,18 @@ def claim_runs(runs: Path, profile: Profile, objects: TestObjects = TestObjects(
     meta.write_text(json.dumps(want, indent=2) + "\n")
 
 
-def train_store(runs: Path, table: str, profile: Profile, progress: bool) -> Path:
-    """Make (or reuse) the table's training store (:mod:`p2p_bench.tables.profiles`)."""
+def train_store(runs: Path, table: str, profile: Profile, progress: bool,
+                scheduler: str | None = None) -> Path:
+    """Make (or reuse) the table's training store (:mod:`p2p_bench.tables.profiles`), on
+    the Dask cluster at ``scheduler`` when given."""
     if get_task(table).learns_from_demos:  # one demonstration per episode
         cfg = GenConfig(task=table, n=max(profile.demos), split="train")
     else:  # trial and error: the explorer's attempts
         cfg = GenConfig(task=table, n=profile.shelf_episodes, split="train",
                         attempts=profile.shelf_attempts)
     out = runs / "data" / f"{cfg.task}-{cfg.setting}-train"
-    generate(cfg, RunOptions(out, workers=default_workers(), resume=True, progress=progress))
+    generate(cfg, RunOptions(out, workers=default_workers(), resume=True, progress=progress,
+                             scheduler=scheduler))
     return out
 
 
@@ -207,6 +211,68 @@ def _hms(s: float) -> str:
     return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
 
 
+def _train_or_skip(cell: TrainCell, store: Path, profile: Profile, runs: Path,
+                   progress: bool) -> bool:
+    """Train the cell's checkpoint; on a one-line training failure record it for every
+    setting of the cell and return False."""
+    try:
+        train_cell(cell, store, profile, checkpoint_path(runs, cell), progress)
+    except UserError as exc:
+        for s in SETTINGS[cell.table]:
+            write_skip(runs, cell.table, cell.method, cell.column(s), f"training failed: {exc}")
+        return False
+    return True
+
+
+def _evaluate_setting(cell: TrainCell, setting: str, profile: Profile, runs: Path,
+                      progress: bool, objects: TestObjects) -> None:
+    evaluate_cell(cell, setting, checkpoint_path(runs, cell), profile,
+                  rows_path(runs, cell, setting), progress, objects)
+    # an earlier run's reason for this cell's emptiness no longer holds
+    skip_path(runs, cell.table, cell.method, cell.column(setting)).unlink(missing_ok=True)
+
+
+def run_cell(cell: TrainCell, store: Path, profile: Profile, runs: Path,
+             objects: TestObjects = TestObjects(), progress: bool = False) -> dict[str, int]:
+    """One training cell whole: train its checkpoint unless it exists, then evaluate every
+    setting without rows (the same files as a local run); counts of evaluations run, kept
+    and skipped. What a cluster worker runs (:func:`run_table` with ``scheduler``)."""
+    counts = {"run": 0, "cached": 0, "skipped": 0, "left": 0}
+    settings = SETTINGS[cell.table]
+    if not checkpoint_path(runs, cell).exists() and not _train_or_skip(cell, store, profile,
+                                                                       runs, progress):
+        counts["skipped"] += len(settings)
+        return counts
+    for s in settings:
+        if rows_path(runs, cell, s).exists():
+            counts["cached"] += 1
+            continue
+        _evaluate_setting(cell, s, profile, runs, progress, objects)
+        counts["run"] += 1
+    return counts
+
+
+def _on_cluster(scheduler: str, todo: list[TrainCell], store: Path, profile: Profile,
+                runs: Path, objects: TestObjects, say: Callable[[str], None],
+                counts: dict[str, int]) -> dict[str, int]:
+    """Every cell of ``todo`` as one task on the cluster's workers, reported as they end."""
+    from distributed import as_completed
+
+    start = time.perf_counter()
+    with dask_client(scheduler) as client:
+        futures = {client.submit(run_cell, c, store, profile, runs, objects, pure=False,
+                                 key=f"p2p-cell-{c.table}-{c.name}-{id(todo)}"): c
+                   for c in todo}
+        for k, future in enumerate(as_completed(futures), 1):
+            got = future.result()
+            for key, n in got.items():
+                counts[key] += n
+            say(f"[{k}/{len(todo)}] {futures[future].name} on {todo[0].table}: "
+                f"{got['run']} evaluations run, {got['skipped']} skipped (elapsed "
+                f"{_hms(time.perf_counter() - start)})")
+    return counts
+
+
 def _check_table(table: str, profile: Profile, methods: tuple[str, ...]) -> None:
     if table not in COLUMNS:
         raise UserError(f"table must be one of {', '.join(COLUMNS)}, got {table!r}")
@@ -222,10 +288,15 @@ def _check_table(table: str, profile: Profile, methods: tuple[str, ...]) -> None
 def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...] = METHOD_ORDER,
               seeds: tuple[int, ...] | None = None, hours: float | None = None,
               progress: bool = True, say: Callable[[str], None] = _say,
-              objects: TestObjects = TestObjects()) -> dict[str, int]:
+              objects: TestObjects = TestObjects(), scheduler: str | None = None
+              ) -> dict[str, int]:
     """Every cell of ``table`` (module docstring); counts of stages run, cached, skipped and
-    left for a later run. ``objects``: the test episodes' object set (validated up front)."""
+    left for a later run. ``objects``: the test episodes' object set (validated up front).
+    ``scheduler``: run each cell (training, then its evaluations) as one task on that Dask
+    cluster, whose workers must reach ``runs`` at the same path; ``hours`` is then refused."""
     _check_table(table, profile, methods)
+    if scheduler and hours is not None:
+        raise UserError("--hours bounds a local run; on a cluster every cell runs at once")
     EvalConfig(task=table, method=methods[0], test_set=objects.test_set,
                ycb_root=objects.ycb_root).gen_config().task_config()
     runs, seeds = Path(runs), tuple(seeds if seeds is not None else profile.seeds)
@@ -238,10 +309,22 @@ def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...]
               "skipped": 0, "left": 0}
     if not todo:
         return counts
-    store = train_store(runs, table, profile, progress)
+    store = train_store(runs, table, profile, progress, scheduler)
+    if scheduler:
+        return _on_cluster(scheduler, todo, store, profile, runs.absolute(), objects, say,
+                           counts)
+    return _locally(todo, store, profile, runs, objects, hours, progress, say, counts)
+
+
+def _locally(todo: list[TrainCell], store: Path, profile: Profile, runs: Path,
+             objects: TestObjects, hours: float | None, progress: bool,
+             say: Callable[[str], None], counts: dict[str, int]) -> dict[str, int]:
+    """Every stage of ``todo`` here, one at a time, none started after ``hours``."""
+    table, settings = todo[0].table, SETTINGS[todo[0].table]
     bar = Progress(total=sum((not checkpoint_path(runs, c).exists())
                              + sum(not rows_path(runs, c, s).exists() for s in settings)
                              for c in todo), say=say, start=time.perf_counter())
+
     def over() -> bool:
         return hours is not None and time.perf_counter() - bar.start > 3600 * hours
 
@@ -252,11 +335,7 @@ def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...]
                 counts["left"] += sum(not o.exists() for o in outs)
                 continue
             bar.stage(f"train {cell.name} on {table}")
-            try:
-                train_cell(cell, store, profile, ckpt, progress)
-            except UserError as exc:
-                for s in settings:
-                    write_skip(runs, table, cell.method, cell.column(s), f"training failed: {exc}")
+            if not _train_or_skip(cell, store, profile, runs, progress):
                 counts["skipped"] += len(settings)
                 continue
             bar.worked += 1
@@ -268,9 +347,7 @@ def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...]
             else:
                 bar.stage(f"evaluate {cell.name} on {table} {s}, {profile.test_episodes} "
                           f"episodes")
-                evaluate_cell(cell, s, ckpt, profile, out, progress, objects)
-                # an earlier run's reason for this cell's emptiness no longer holds
-                skip_path(runs, table, cell.method, cell.column(s)).unlink(missing_ok=True)
+                _evaluate_setting(cell, s, profile, runs, progress, objects)
                 bar.worked += 1
                 counts["run"] += 1
     return counts

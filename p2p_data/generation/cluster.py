@@ -35,7 +35,9 @@ def make_and_write_shard(cfg: GenConfig, store_path: str, shard: int) -> int:
     return len(records)
 
 
-def _client(scheduler: str):  # -> distributed.Client
+def dask_client(scheduler: str):  # -> distributed.Client
+    """A client of the Dask scheduler at ``scheduler``; one-line errors when dask.distributed
+    is missing or the scheduler cannot be reached."""
     try:
         from distributed import Client
     except ImportError:
@@ -55,7 +57,7 @@ def generate_on_cluster(cfg: GenConfig, store_path: Path | str, shards: list[int
     from distributed import as_completed
 
     path = str(store_path) if is_url(store_path) else str(Path(store_path).absolute())
-    with _client(scheduler) as client:
+    with dask_client(scheduler) as client:
         futures = [client.submit(make_and_write_shard, cfg, path, k, pure=False,
                                  key=f"p2p-shard-{cfg.task}-{k}-{id(cfg)}") for k in shards]
         for future in as_completed(futures):

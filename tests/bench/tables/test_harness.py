@@ -154,3 +154,41 @@ def test_a_reason_is_kept_only_for_cells_without_rows(tmp_path):
     assert sorted(p.stem for p in (rows / "pick2place").glob("*.skip.json")) == \
         ["ID_10.skip", "ID_100.skip", "OOD_10.skip", "OOD_100.skip"]
     assert "left gt-state out" in (rows / "gt-state" / "OOD_1.skip.json").read_text()
+
+
+def _rows_without_timing(runs):
+    """Every rows file's rows, decision time left out (the one column a clock decides)."""
+    out = {}
+    for p in sorted((runs / "rows").rglob("*.csv")):
+        rows = list(csv.DictReader(open(p)))
+        out[str(p.relative_to(runs))] = [{k: v for k, v in r.items() if k != "decision_s"}
+                                         for r in rows]
+    return out
+
+
+def test_a_table_on_a_dask_cluster_gives_the_local_run_s_rows(block_runs, tmp_path, capsys):
+    import distributed
+
+    runs = tmp_path / "dask"
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None, silence_logs=40) as cluster:
+        assert bench_main(["run", "--table", "block-insertion", "--profile", "smoke",
+                           "--runs", str(runs), "--scheduler", cluster.scheduler_address,
+                           "--no-progress"]) == 0
+        out = capsys.readouterr().out
+        assert "6 evaluations run, 0 kept" in out and "[3/3]" in out
+        assert _rows_without_timing(runs) == _rows_without_timing(block_runs)
+        for cell in plan("block-insertion", PROFILES["smoke"], METHOD_ORDER, (0,)):
+            assert loss_log_path(checkpoint_path(runs, cell)).exists()
+        # the same cache as a local run: everything is kept
+        assert bench_main(["run", "--table", "block-insertion", "--profile", "smoke",
+                           "--runs", str(runs), "--scheduler", cluster.scheduler_address,
+                           "--no-progress"]) == 0
+        assert "0 evaluations run, 6 kept" in capsys.readouterr().out
+
+
+def test_hours_are_refused_on_a_cluster(tmp_path, capsys):
+    assert bench_main(["run", "--table", "block-insertion", "--profile", "smoke", "--runs",
+                       str(tmp_path / "r"), "--scheduler", "tcp://127.0.0.1:9", "--hours",
+                       "1"]) == 2
+    assert "--hours bounds a local run" in capsys.readouterr().err
