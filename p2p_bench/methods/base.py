@@ -54,6 +54,8 @@ class Method(ABC):
     """False: nothing to train (an oracle); evaluated without a checkpoint."""
     learns_online: bool = False
     """Whether it can learn by trial and error in the simulator (``--online``)."""
+    loss_name: str = "loss"
+    """What its training loss is called in :meth:`describe`."""
 
     def train(self, req: TrainRequest, out: Path, progress: bool = True) -> dict[str, Any]:
         """Train on ``req`` and write the checkpoint to ``out``; the run's metrics."""
@@ -85,10 +87,12 @@ class Method(ABC):
         return {}
 
     def describe(self, metrics: dict[str, Any], out: Path) -> str:
-        """One line on a finished training run."""
-        return (f"{self.name}: {metrics['samples']} samples from {metrics['episodes']} stored "
-                f"episodes; loss {metrics['first_loss']:.3f} -> {metrics['final_loss']:.3f}; "
-                f"{metrics['seconds']:.0f} s; checkpoint {out}")
+        """One line on a finished training run (a baseline's samples are the stores'
+        successful attempts)."""
+        m = metrics
+        return (f"{self.name}: {m['samples']} successful attempts from {m['episodes']} stored "
+                f"episodes; {self.loss_name} {m['first_loss']:.3f} -> {m['final_loss']:.3f}; "
+                f"{m['seconds']:.0f} s; checkpoint {out}")
 
     def check_task(self, task: str) -> None:
         """Raise a :class:`p2p_data.errors.ConfigError` if the method cannot act on

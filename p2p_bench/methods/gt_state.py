@@ -100,6 +100,7 @@ class GTState(Method):
     """GT-State MLP (Ravens' design): ground-truth poses in, one action out."""
 
     name = "gt-state"
+    loss_name = "NLL"
 
     def defaults(self) -> dict[str, Any]:
         d = GTStateTrainConfig()
@@ -115,8 +116,3 @@ class GTState(Method):
     def decider(self, task: str, checkpoint: Path | None) -> tuple[Decider, dict[str, Any]]:
         gt, ckpt = load_gt_state(need_checkpoint(self.name, checkpoint))
         return gt_state_decider(gt), ckpt
-
-    def describe(self, m: dict[str, Any], out: Path) -> str:
-        return (f"{self.name}: {m['samples']} successful attempts from {m['episodes']} stored "
-                f"episodes; NLL {m['first_loss']:.3f} -> {m['final_loss']:.3f}; "
-                f"{m['seconds']:.0f} s; checkpoint {out}")

@@ -120,8 +120,3 @@ class Transporter(Method):
         if trained != task:
             raise UserError(f"{checkpoint} was trained on {trained}, not {task}")
         return transporter_decider(tn, task), ckpt
-
-    def describe(self, m: dict[str, Any], out: Path) -> str:
-        return (f"{self.name}: {m['samples']} successful attempts from {m['episodes']} stored "
-                f"episodes; loss {m['first_loss']:.3f} -> {m['final_loss']:.3f}; "
-                f"{m['seconds']:.0f} s; checkpoint {out}")

@@ -18,7 +18,7 @@ from p2p_data.seeding import SPLITS
 from p2p_data.sim.captures import CaptureConfig
 from p2p_data.sim.world import SimConfig
 from p2p_data.store.episodes import Store, json_hash
-from p2p_data.store.schema import StoreLayout
+from p2p_data.store.schema import StoreLayout, shard_range
 from p2p_data.tasks import TASKS, Task
 from p2p_data.version import package_version
 
@@ -105,8 +105,7 @@ class GenConfig:
 
     def shard_range(self, shard: int) -> range:
         """Episode indices held by ``shard``."""
-        start = shard * self.episodes_per_shard
-        return range(start, min(start + self.episodes_per_shard, self.n))
+        return shard_range(self.n, self.episodes_per_shard, shard)
 
     def task_config(self) -> Any:
         """The task config every episode is built from."""

@@ -75,8 +75,13 @@ class StoreLayout:
 
     def shard_range(self, shard: int) -> range:
         """Episode indices held by ``shard``."""
-        start = shard * self.episodes_per_shard
-        return range(start, min(start + self.episodes_per_shard, self.n))
+        return shard_range(self.n, self.episodes_per_shard, shard)
+
+
+def shard_range(n: int, episodes_per_shard: int, shard: int) -> range:
+    """Episode indices that shard ``shard`` of ``n`` episodes holds."""
+    start = shard * episodes_per_shard
+    return range(start, min(start + episodes_per_shard, n))
 
 
 @dataclass(frozen=True, eq=False)
