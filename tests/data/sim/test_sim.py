@@ -86,6 +86,19 @@ def test_rendered_mask_and_depth_match_analytic_ray_cast(box_env):
         assert (frame.depth[~mask] == 0).all()
 
 
+def test_a_half_pixel_convention_error_fails_the_silhouette_bound(box_env):
+    """Negative control: the analytic cast with pixel centres at +0.5 (another convention)
+    differs from the render on more pixels than the bound allows, in some view."""
+    env, body = box_env
+    worst = 0
+    for cam, frame in _box_views(env):
+        i = cam.intrinsics
+        shifted = Camera(Intrinsics(i.width, i.height, i.fx, i.fy, i.cx + 0.5, i.cy + 0.5),
+                         cam.T_world_cam)
+        worst = max(worst, int(((frame.seg == body) != (ray_cast_box(shifted) > 0)).sum()))
+    assert worst > 2
+
+
 @pytest.mark.parametrize("renderer", RENDERERS)
 def test_sphere_and_cylinder_render_at_their_true_surface(renderer):
     """Curved primitives are drawn from fine meshes, so depth matches the collision shape."""

@@ -1,5 +1,8 @@
 """Heightmaps fused from captures: known boxes have their heights where they stand."""
 
+
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -21,7 +24,7 @@ def box_map():
             env.add_box(half, make_transform(euler_to_matrix((0.0, 0.0, yaw)), centre),
                         rgba=(0.9, 0.1, 0.1, 1.0))
         caps = capture(env, (0.5, 0.0, 0.08), CaptureConfig())
-    return fuse(caps, cfg), cfg
+    return fuse(caps, cfg), cfg, caps
 
 
 def _inside(cfg: HeightmapConfig, half, centre, yaw, margin: float) -> np.ndarray:
@@ -43,14 +46,22 @@ def test_cells_and_centres_follow_the_grid_convention():
     assert (cfg.cell_of(cfg.centre_of(ij)) == ij).all()
 
 
+def _worst_box_error(hmap, cfg) -> float:
+    """The largest height error (m) over the cells inside the boxes (a cell's margin)."""
+    worst = 0.0
+    for half, centre, yaw in BOXES:
+        inner = _inside(cfg, half, centre, yaw, cfg.cell)
+        assert inner.sum() > 100
+        worst = max(worst, float(np.abs(hmap.height[inner] - (centre[2] + half[2])).max()))
+    return worst
+
+
 def test_known_boxes_have_their_heights_within_one_cell(box_map):
-    hmap, cfg = box_map
+    hmap, cfg, _ = box_map
+    assert _worst_box_error(hmap, cfg) <= cfg.cell
     anywhere = np.zeros(cfg.shape, bool)
     for half, centre, yaw in BOXES:
         inner = _inside(cfg, half, centre, yaw, cfg.cell)
-        top = centre[2] + half[2]
-        assert inner.sum() > 100
-        assert np.abs(hmap.height[inner] - top).max() <= cfg.cell
         assert np.allclose(hmap.colour[inner].mean(0), [0.9, 0.1, 0.1], atol=0.15)
         anywhere |= _inside(cfg, half, centre, yaw, -3 * cfg.cell)
     table = ~anywhere
@@ -58,8 +69,18 @@ def test_known_boxes_have_their_heights_within_one_cell(box_map):
     assert hmap.observed.mean() > 0.8
 
 
+@pytest.mark.parametrize("shift", [(0.01, 0.0, 0.0), (0.0, 0.01, 0.0), (0.0, 0.0, 0.01)])
+def test_misregistered_captures_fail_the_box_heights(box_map, shift):
+    """Negative control: every capture pose off by 1 cm puts the boxes' edges or tops off by
+    more than a cell (3.125 mm)."""
+    _, cfg, caps = box_map
+    T = caps.T_world_cam.copy()
+    T[:, :3, 3] += shift
+    assert _worst_box_error(fuse(dataclasses.replace(caps, T_world_cam=T), cfg), cfg) > cfg.cell
+
+
 def test_network_image_stacks_colour_and_height(box_map):
-    hmap, _ = box_map
+    hmap, _, _ = box_map
     img = hmap.image()
     assert img.shape == (6, 160, 320) and img.dtype == np.float32
     assert np.array_equal(img[3], hmap.height) and np.array_equal(img[5], hmap.height)

@@ -24,10 +24,19 @@ def _true_sdf(mesh, points):
     return scene.compute_signed_distance(o3d.core.Tensor(points.astype(np.float32))).numpy()
 
 
-def _in_camera_world_points(tsdf):
+def _in_camera_world_points(tsdf, cam=CAM):
     pts_O = voxel_centres(tsdf.config).reshape(-1, 3)
-    T_world_O = CAM @ tsdf.T_cam_O
+    T_world_O = cam @ tsdf.T_cam_O
     return pts_O @ T_world_O[:3, :3].T + T_world_O[:3, 3]
+
+
+def _surface_voxel_error(mesh, tsdf, cam=CAM) -> float:
+    """The largest true distance (m) of a voxel the TSDF puts on the surface, the volume
+    placed by camera pose ``cam``."""
+    sdf = _true_sdf(mesh, _in_camera_world_points(tsdf, cam))
+    near = np.abs(tsdf.values.reshape(-1)) < 0.5 / tsdf.config.truncation_voxels
+    assert near.sum() > 50
+    return float(np.abs(sdf[near]).max())
 
 
 @pytest.mark.parametrize("mesh", [
@@ -49,6 +58,19 @@ def test_oracle_shell_tsdf_zero_level_is_within_a_voxel(mesh):
     # far from the surface the truncated values agree with the true distances
     far = np.abs(sdf) > tsdf.config.truncation + tsdf.config.voxel_size
     assert np.all(np.sign(values[far]) == np.sign(sdf[far]))
+
+
+@pytest.mark.parametrize("shift", [(0.01, 0.0, 0.0), (0.0, 0.0, 0.01)])
+def test_a_misplaced_camera_fails_the_zero_level_bound(shift):
+    """Negative control: the same box's TSDF placed by a camera pose 1 cm off has surface
+    voxels more than a voxel (8 mm) from the true surface."""
+    mesh = trimesh.creation.box((0.08, 0.05, 0.12)).apply_transform(
+        make_transform(random_rotation(np.random.default_rng(3))))
+    tsdf = shell_tsdf(render_shell(mesh, INTR, CAM), TSDFConfig())
+    assert _surface_voxel_error(mesh, tsdf) <= tsdf.config.voxel_size
+    wrong = CAM.copy()
+    wrong[:3, 3] += shift
+    assert _surface_voxel_error(mesh, tsdf, wrong) > tsdf.config.voxel_size
 
 
 def test_rotated_tsdf_matches_the_rotated_object():
