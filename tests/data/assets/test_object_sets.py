@@ -40,9 +40,8 @@ def test_ycb_folder_in_standard_layout_loads(tmp_path, layout):
     _fake_ycb(tmp_path, layout)
     found = ycb_meshes(tmp_path)
     assert list(found) == ["003_cracker_box", "005_tomato_soup_can"]
-    names = object_names("ycb", "train", root=tmp_path) + object_names("ycb", "test",
-                                                                     root=tmp_path)
-    assert sorted(names) == list(found)
+    # a test-only set (issue 23): every object is a test item, none a training item
+    assert object_names("ycb", "test", root=tmp_path) == list(found)
     mesh, scale = load_object("ycb", "003_cracker_box", root=tmp_path)
     assert scale == 1.0 and mesh.is_watertight
 
