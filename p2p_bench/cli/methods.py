@@ -67,13 +67,18 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
                                     "one row per episode and print the success rate.",
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     ev.add_argument("--method", choices=METHODS, default=d.method,
-                    help="oracle: ground truth picks among Pick2Place's own candidates "
-                         "(block insertion; no checkpoint)")
+                    help="oracle: the task's demonstrator; oracle-choice: ground truth "
+                         "picks among Pick2Place's own candidates (block insertion; neither "
+                         "takes a checkpoint)")
     ev.add_argument("--task", choices=TASK_NAMES, default=d.task)
     ev.add_argument("--setting", default=d.setting,
-                    help="block: id|ood; shelf: full|limited (default: the task's first)")
+                    help="block: id|ood (suction), id-parallel-jaw|ood-parallel-jaw; shelf: "
+                         "full|limited (default: the task's first)")
     ev.add_argument("--episodes", type=int, default=d.episodes, help="test episodes")
     ev.add_argument("--seed", type=int, default=d.seed, help="base seed of the test split")
+    ev.add_argument("--split", choices=("test", "train"), default=d.split,
+                    help="train: the training split's first episodes (the scenes a "
+                         "checkpoint learnt from; the ladder's rung below oracle-choice)")
     ev.add_argument("--checkpoint", type=Path, help="made by p2p-bench train")
     ev.add_argument("--out", type=Path, required=True, help="CSV of per-episode results")
     add_test_objects(ev)
@@ -97,10 +102,11 @@ def _train(args: argparse.Namespace) -> None:
 def _evaluate(args: argparse.Namespace) -> None:
     cfg = EvalConfig(task=args.task, setting=args.setting, episodes=args.episodes,
                      seed=args.seed, method=args.method, test_set=args.test_set,
-                     ycb_root=ycb_root(args))
+                     ycb_root=ycb_root(args), split=args.split)
     rows = evaluate(cfg, args.checkpoint, args.out, progress=not args.no_progress)
-    print(f"{args.method} on {cfg.task} {cfg.gen_config().setting}: {summarise(rows)}; "
-          f"rows {args.out}")
+    where = "" if cfg.split == "test" else f" ({cfg.split} scenes)"
+    print(f"{args.method} on {cfg.task} {cfg.gen_config().setting}{where}: "
+          f"{summarise(rows)}; rows {args.out}")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -3,9 +3,10 @@
 :data:`METHODS` is the registry (name -> :class:`p2p_bench.methods.base.Method`, as Ravens'
 ``agents.names``): Pick2Place (:mod:`~p2p_bench.methods.pick2place`), the GT-State MLP
 (:mod:`~p2p_bench.methods.gt_state`), TransporterNet-SE(3)
-(:mod:`~p2p_bench.methods.transporter`) and the candidates' ``oracle``
-(:mod:`~p2p_bench.methods.oracle`). All share one rollout (:mod:`~p2p_bench.methods.rollout`),
-one training skeleton (:mod:`~p2p_bench.methods.trainer`) and one evaluation loop
+(:mod:`~p2p_bench.methods.transporter`), the task's demonstrator ``oracle`` and the
+candidates' ``oracle-choice`` (:mod:`~p2p_bench.methods.oracle`). All share one rollout
+(:mod:`~p2p_bench.methods.rollout`), one training skeleton
+(:mod:`~p2p_bench.methods.trainer`) and one evaluation loop
 (:mod:`~p2p_bench.methods.evaluation`). Adding a method is one module and one line here.
 """
 
@@ -13,13 +14,13 @@ from __future__ import annotations
 
 from p2p_bench.methods.base import Method, TrainRequest
 from p2p_bench.methods.gt_state import GTState
-from p2p_bench.methods.oracle import Oracle
+from p2p_bench.methods.oracle import Oracle, OracleChoice
 from p2p_bench.methods.pick2place import Pick2Place
 from p2p_bench.methods.transporter import Transporter
 from p2p_data.errors import UserError
 
 METHODS: dict[str, Method] = {m.name: m for m in (Pick2Place(), GTState(), Transporter(),
-                                                  Oracle())}
+                                                  Oracle(), OracleChoice())}
 """Every method by name."""
 TRAIN_METHODS = tuple(name for name, m in METHODS.items() if m.trains)
 

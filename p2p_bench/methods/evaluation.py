@@ -2,8 +2,10 @@
 
 Test episodes are those of the ``test`` split (:func:`p2p_data.seeding.episode_seed`), which
 never share a seed with training episodes; episode ``i`` is the same scene whatever else
-runs. Methods (:data:`METHODS`): a Pick2Place, GT-State MLP or TransporterNet-SE(3)
-checkpoint, or ``oracle`` (ground truth's choice among Pick2Place's candidates).
+runs (``split="train"`` runs the training split's instead: a checkpoint on the scenes it
+learnt from). Methods (:data:`METHODS`): a Pick2Place, GT-State MLP or TransporterNet-SE(3)
+checkpoint, ``oracle`` (the task's demonstrator) or ``oracle-choice`` (ground truth's
+choice among Pick2Place's candidates).
 
 Each row (:data:`COLUMNS`) holds the method, the table (task), the setting, the number of
 demonstrations and the training seed (from the checkpoint), the episode index and seed,
@@ -37,8 +39,8 @@ from p2p_models.pick2place.candidates import CandidateConfig
 
 METHODS = tuple(REGISTRY)
 """The methods ``--method`` takes (the registry :data:`p2p_bench.methods.METHODS`, in its
-order); ``oracle``: ground truth's choice among Pick2Place's own candidates
-(:mod:`p2p_bench.methods.oracle`); it needs no checkpoint."""
+order); ``oracle`` and ``oracle-choice`` (:mod:`p2p_bench.methods.oracle`) need no
+checkpoint."""
 COLUMNS = ("method", "table", "setting", "n_demos", "train_seed", "episode", "episode_seed",
            "success", "reason", "decision_s", "ravens_success")
 
@@ -56,16 +58,22 @@ class EvalConfig:
     """The test episodes' object set where the task has one (shelf: ``ycb-like`` or
     ``ycb``); empty: the task's default."""
     ycb_root: str = ""
+    split: str = "test"
+    """``test`` (the table's episodes) or ``train``: the training split's first episodes,
+    the scenes a demonstration-trained checkpoint learnt from (the ladder's rung between
+    ``oracle-choice`` and the test scenes)."""
 
     def __post_init__(self) -> None:
         require(self.episodes >= 1, f"episodes must be >= 1, got {self.episodes}")
+        require(self.split in ("test", "train"), f"split must be test or train, got "
+                f"{self.split!r}")
         require(self.method in METHODS, f"method must be one of {METHODS}, got "
                 f"{self.method!r}")
         self.gen_config()  # validates task, setting and test set
         get_method(self.method).check_task(self.task)
 
     def gen_config(self) -> GenConfig:
-        return GenConfig(task=self.task, n=self.episodes, split="test", setting=self.setting,
+        return GenConfig(task=self.task, n=self.episodes, split=self.split, setting=self.setting,
                          seed=self.seed, test_set=self.test_set, ycb_root=self.ycb_root)
 
 
@@ -89,7 +97,7 @@ def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool
     bar = tqdm(range(cfg.episodes), desc=f"evaluate {cfg.task} {gen.setting}", unit="ep",
                disable=not progress)
     for i in bar:
-        seed = episode_seed(cfg.seed, cfg.task, "test", i)
+        seed = episode_seed(cfg.seed, cfg.task, cfg.split, i)
         r = rollout(decider, cfg.task, task_cfg, seed, lib)
         details = r.outcome.details if r.outcome is not None else {}
         rows.append({"method": cfg.method, "table": cfg.task, "setting": gen.setting,

@@ -1,7 +1,11 @@
-"""``oracle``: ground truth choosing among Pick2Place's own candidates; nothing to train.
+"""The rungs above the method: ``oracle`` and ``oracle-choice``; nothing to train.
 
-It needs the task's goal pose (a ``target/T_world_goal`` array), so it acts on block
-insertion only (:func:`p2p_bench.methods.rollout.oracle_decider`).
+* ``oracle``: the task's demonstrator acting on ground truth
+  (:meth:`p2p_data.tasks.base.Task.demonstration`): what the task allows at all.
+* ``oracle-choice``: ground truth choosing among Pick2Place's own candidates, with the same
+  end effector, coarse views and refinement
+  (:func:`p2p_bench.methods.rollout.oracle_choice_decider`): the ceiling of the action space.
+  It needs the task's goal pose (a ``target/T_world_goal`` array): block insertion only.
 """
 
 from __future__ import annotations
@@ -10,24 +14,42 @@ from pathlib import Path
 from typing import Any
 
 from p2p_bench.methods.base import Method, TrainRequest
-from p2p_bench.methods.rollout import Decider, oracle_decider
+from p2p_bench.methods.rollout import Decider, demonstrator_decider, oracle_choice_decider
 from p2p_data.config import require
-from p2p_data.tasks import get_task
+from p2p_data.tasks import Task, get_task
 from p2p_models.pick2place.candidates import CandidateConfig
 
 
-class Oracle(Method):
-    """Ground truth's choice among the candidates (module docstring)."""
-
-    name = "oracle"
+class _Untrained(Method):
     trains = False
 
     def _train(self, req: TrainRequest, out: Path, progress: bool) -> dict[str, Any]:
         raise NotImplementedError  # Method.train refuses first: trains is False
 
+
+class Oracle(_Untrained):
+    """The task's demonstrator (module docstring)."""
+
+    name = "oracle"
+
     def decider(self, task: str, checkpoint: Path | None) -> tuple[Decider, dict[str, Any]]:
-        return oracle_decider(CandidateConfig.for_task(task)), {"training": {}, "seeds": {}}
+        return demonstrator_decider(), {"training": {}, "seeds": {}}
+
+    def check_task(self, task: str) -> None:
+        has = type(get_task(task)).demonstration is not Task.demonstration
+        require(has, f"{task} has no demonstrator yet: the oracle acts on block insertion")
+
+
+class OracleChoice(_Untrained):
+    """Ground truth's choice among the candidates (module docstring)."""
+
+    name = "oracle-choice"
+
+    def decider(self, task: str, checkpoint: Path | None) -> tuple[Decider, dict[str, Any]]:
+        cfg = CandidateConfig.for_task(task)
+        return oracle_choice_decider(cfg), {"training": {}, "seeds": {},
+                                            "candidates": {"refine_rounds": cfg.refine.rounds}}
 
     def check_task(self, task: str) -> None:
         goal = "target/T_world_goal" in {s.name for s in get_task(task).target_specs()}
-        require(goal, "the oracle needs a goal pose: block insertion only")
+        require(goal, "oracle-choice needs a goal pose: block insertion only")

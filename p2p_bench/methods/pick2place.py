@@ -8,6 +8,10 @@ Data sources, one loop (:func:`p2p_models.pick2place.training.train_affordance`)
   negatives); a shelf store's attempts give trial-and-error labels with their sparse reward
   (:func:`p2p_models.pick2place.labels.attempt_label`). ``episodes`` takes the first N committed
   episodes (the benchmark's number of demos); failed demonstrations are skipped and counted.
+  Training runs until the loss on held-out episodes (the last ``holdout`` share of them)
+  plateaus (:mod:`p2p_models.plateau`, at most ``plateau.max_steps`` steps; with one episode
+  exactly that many), then, with ``refit``, a fresh model trains on every episode for the
+  best step count. The loss log beside the checkpoint holds both curves.
 * **online trial and error** (``online_episodes``): after the offline steps, each episode of
   the train split (seeds from index ``ONLINE_OFFSET`` on, apart from the stored ones) is
   decided epsilon-greedily (:mod:`p2p_bench.methods.rollout`), executed in the simulator, labelled
@@ -21,7 +25,7 @@ identities and the training metrics.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -58,8 +62,10 @@ from p2p_models.pick2place.training import (
     MapSample,
     attempt_sample,
     demo_sample,
+    fit_affordance,
     train_affordance,
 )
+from p2p_models.plateau import Plateau, PlateauConfig
 
 ONLINE_OFFSET = 1_000_000
 """First train-split episode index of online trial and error."""
@@ -77,8 +83,16 @@ class TrainRunConfig:
     seed: int = 0
     optim: AffordanceTrainConfig = field(default_factory=AffordanceTrainConfig)
     model: AffordanceConfig = field(default_factory=AffordanceConfig)
-    max_labels: int = 4
-    max_error_deg: float = 15.0
+    plateau: PlateauConfig = field(default_factory=PlateauConfig)
+    """When offline training stops (:mod:`p2p_models.plateau`); ``optim.steps`` is unused
+    there (it is the online updates' step count)."""
+    holdout: float = 0.2
+    """Share of the stored episodes (the last ones, at least one where there are two or
+    more) held out to find the plateau; none with one episode (``plateau.max_steps`` then)."""
+    refit: bool = True
+    """After the plateau, train afresh on every episode for the best step count."""
+    max_labels: int = 2
+    max_error_deg: float = 4.0
     online_episodes: int = 0
     online_setting: str = "full"
     epsilon: float = 0.3
@@ -91,6 +105,7 @@ class TrainRunConfig:
         require(bool(self.data) or self.online_episodes > 0, "nothing to train on: give "
                 "--data STORE (p2p-gen makes one) or --online N")
         require(0.0 <= self.epsilon <= 1.0, f"epsilon must be in [0, 1], got {self.epsilon}")
+        require(0.0 <= self.holdout < 1.0, f"holdout must be in [0, 1), got {self.holdout}")
         require(self.online_episodes >= 0 and self.updates_per_episode >= 0,
                 "online_episodes and updates_per_episode must be >= 0")
 
@@ -100,9 +115,9 @@ class TrainRunConfig:
 
 @dataclass
 class Collected:
-    """Samples made from stored data, and what was skipped."""
+    """Samples made from stored data, per episode, and what was skipped."""
 
-    samples: list[MapSample] = field(default_factory=list)
+    by_episode: list[list[MapSample]] = field(default_factory=list)
     episodes: int = 0
     failed_demos: int = 0
     unlabelled: int = 0
@@ -156,7 +171,8 @@ def collect_stored(store: Store, cfg: TrainRunConfig, progress: bool = True) -> 
             out.failed_demos += 1
             continue
         out.unlabelled += not made
-        out.samples += made
+        if made:
+            out.by_episode.append(made)
     return out
 
 
@@ -187,19 +203,47 @@ def _online(model: AffordanceModel, buffer: list[MapSample], cfg: TrainRunConfig
 
 
 def _collect(data: TrainingData, cfg: TrainRunConfig, progress: bool
-             ) -> tuple[list[MapSample], dict[str, int]]:
-    buffer: list[MapSample] = []
+             ) -> tuple[list[list[MapSample]], dict[str, int]]:
+    episodes: list[list[MapSample]] = []
     counts = {"episodes": 0, "failed_demos": 0, "unlabelled": 0}
     for store in data.stores:
         got = collect_stored(store, cfg, progress)
-        buffer += got.samples
+        episodes += got.by_episode
         for k in counts:
             counts[k] += getattr(got, k)
-    if not buffer and not cfg.online_episodes:
+    if not episodes and not cfg.online_episodes:
         raise UserError(f"no labelled placement in {', '.join(cfg.data)}: {counts['episodes']} "
                         f"episodes, {counts['failed_demos']} failed demonstrations, "
                         f"{counts['unlabelled']} without a usable label; use more episodes")
-    return buffer, counts
+    return episodes, counts
+
+
+def split_heldout(episodes: list[list[MapSample]], share: float
+                  ) -> tuple[list[MapSample], list[MapSample]]:
+    """(train, held-out) samples: the last ``share`` of the episodes held out (at least one
+    where there are two or more; none of one)."""
+    k = 0 if len(episodes) < 2 or share == 0 else max(1, round(share * len(episodes)))
+    flat = [s for ep in episodes[: len(episodes) - k] for s in ep]
+    return flat, [s for ep in episodes[len(episodes) - k:] for s in ep]
+
+
+def _fit(episodes: list[list[MapSample]], cfg: TrainRunConfig, progress: bool
+         ) -> tuple[AffordanceModel, list[float], Plateau]:
+    """The model fitted to the stored episodes (held-out plateau, then the refit)."""
+    train, held = split_heldout(episodes, cfg.holdout)
+    model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model))
+    rng = np.random.default_rng([cfg.seed, 0x7472616E])
+    bar = StepBar(cfg.plateau.max_steps, "training", progress)
+    losses, watch = fit_affordance(model, train, held, cfg.optim, cfg.plateau, rng, bar)
+    bar.close()
+    if cfg.refit and held and watch.best_step > 0:
+        every = [s for ep in episodes for s in ep]
+        model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model))
+        bar = StepBar(watch.best_step, "refit on all", progress)
+        losses = train_affordance(model, every, replace(cfg.optim, steps=watch.best_step),
+                                  np.random.default_rng([cfg.seed, 0x72656669]), bar)
+        bar.close()
+    return model, losses, watch
 
 
 def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> dict[str, Any]:
@@ -213,22 +257,29 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
                         "without torchrun")
     progress = progress and world.is_main
     data = open_training_data(cfg.data, cfg.task, cfg.episodes)
-    buffer, counts = _collect(data, cfg, progress)
-    model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model))
-    rng = np.random.default_rng([cfg.seed, 0x7472616E])
-    bar = StepBar(cfg.optim.steps if buffer else 0, "training", progress)
-    losses = train_affordance(model, buffer, cfg.optim, rng, bar) if buffer else []
-    bar.close()
+    episodes, counts = _collect(data, cfg, progress)
+    if episodes:
+        model, losses, watch = _fit(episodes, cfg, progress)
+    else:
+        model, losses = seeded(cfg.seed, lambda: AffordanceModel(cfg.model)), []
+        watch = Plateau(cfg.plateau)
+    buffer = [s for ep in episodes for s in ep]
+    rng = np.random.default_rng([cfg.seed, 0x6F6E6C6E])
     online = _online(model, buffer, cfg, rng, progress) if cfg.online_episodes else {}
     metrics = loss_metrics(losses, start, **counts, samples=len(buffer), online=online,
-                           processes=world.size)
+                           processes=world.size, stop=watch.summary(len(losses)),
+                           refit=bool(cfg.refit and watch.curve and watch.best_step))
     if world.is_main:
-        write_loss_log(out, losses)
+        write_loss_log(out, losses, dict(watch.curve))
         n_demos = counts["episodes"] if cfg.data else 0
         save_affordance(out, model, {"train": cfg.seed}, data.identities,
                         {**to_dict(cfg), "n_demos": n_demos,
                          "candidates": to_dict(cfg.candidates())}, metrics)
     return metrics
+
+
+def _fmt(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3f}"
 
 
 def _given(value: float | None, default: float) -> float:
@@ -246,15 +297,16 @@ class Pick2Place(Method):
 
     def defaults(self) -> dict[str, Any]:
         d = AffordanceTrainConfig()
-        return {"steps": d.steps, "lr": d.lr, "batch": d.batch}
+        return {"steps": PlateauConfig().max_steps, "lr": d.lr, "batch": d.batch}
 
     def _train(self, req: TrainRequest, out: Path, progress: bool) -> dict[str, Any]:
         d = AffordanceTrainConfig()
-        optim = AffordanceTrainConfig(steps=int(_given(req.steps, d.steps)),
-                                      batch=int(_given(req.batch, d.batch)),
+        optim = AffordanceTrainConfig(batch=int(_given(req.batch, d.batch)),
                                       lr=_given(req.lr, d.lr))
+        plateau = PlateauConfig(max_steps=int(_given(req.steps, PlateauConfig().max_steps)))
         cfg = TrainRunConfig(task=req.task, data=req.data, episodes=req.episodes,
-                             seed=req.seed, optim=optim, online_episodes=req.online_episodes,
+                             seed=req.seed, optim=optim, plateau=plateau,
+                             online_episodes=req.online_episodes,
                              online_setting=req.online_setting, epsilon=req.epsilon,
                              updates_per_episode=req.updates_per_episode)
         with process_group() as world:
@@ -266,8 +318,12 @@ class Pick2Place(Method):
         return model_decider(model, CandidateConfig.for_task(task)), ckpt
 
     def describe(self, m: dict[str, Any], out: Path) -> str:
+        stop = m["stop"]
         loss = ("no offline steps" if m["first_loss"] is None
-                else f"loss {m['first_loss']:.3f} -> {m['final_loss']:.3f}")
+                else f"loss {m['first_loss']:.3f} -> {m['final_loss']:.3f} in {stop['steps']} "
+                     f"steps ({stop['stopped']}; best held-out "
+                     f"{_fmt(stop['best_heldout_loss'])} at step {stop['best_step']}"
+                     f"{', refit on all' if m['refit'] else ''})")
         online = m["online"]
         extra = (f"; online {online['successes']}/{online['episodes']} successes"
                  if online else "")

@@ -11,13 +11,21 @@ pick and at place inside it), or, with probability ``epsilon``, a uniformly rand
 pixel of a random (view, grasp) map (exploration). The attempt then runs in a world rebuilt
 from the scene's snapshot (:func:`p2p_data.tasks.run_attempt`).
 
-The ``oracle`` decider (:func:`oracle_decider`, block insertion only) replaces the model by
-ground truth: of the labels the goal gives in this episode's candidates
-(:func:`p2p_models.pick2place.labels.demo_labels`, within 20 degrees) it takes the one with the
-least
-rotation error. It shows what the candidates (grasps, directions, views, placement rule)
-offer when the choice among them is right. It is no ceiling: the fixture's walls guide a
-block released near the slot, so a placement further off can still end seated.
+Directions are refined coarse to fine where the task asks for it
+(:mod:`p2p_models.pick2place.refinement`): Pick2Place scores the coarse views, renders
+rings of new views around its best directions, and ranks the placements of its 16
+best-scoring views.
+
+The rungs above the method, on the same seeds:
+
+* ``oracle`` (:func:`demonstrator_decider`): the task's demonstrator, from ground truth
+  (``AgentInput.truth.demonstration``); what the task allows at all.
+* ``oracle-choice`` (:func:`oracle_choice_decider`, block insertion only): ground truth
+  choosing among Pick2Place's own candidates (the same picks, coarse views, refinement and
+  placement rule; :mod:`p2p_models.pick2place.ground_truth` scores the views and the
+  placements by how near they put the object to the goal). The ceiling of the action
+  space: no trained model choosing among these candidates can beat it (up to the walls'
+  guidance of a block released near the slot).
 
 ``decision_s`` is the agent's time from its input to its action: shell, TSDF, grasps, scene
 fit, views and scoring; not the simulator's rendering of the captures.
@@ -42,9 +50,17 @@ from p2p_models.object.conversion import object_rotation, place_from_pixel
 from p2p_models.object.shell import ShellPredictor
 from p2p_models.object.tsdf import ObjectTooLarge
 from p2p_models.pick2place.affordance import AffordanceModel
-from p2p_models.pick2place.candidates import CandidateConfig, Candidates, make_candidates
-from p2p_models.pick2place.labels import CLEARANCE, demo_labels
+from p2p_models.pick2place.candidates import (
+    CandidateConfig,
+    Candidates,
+    RefineConfig,
+    make_candidates,
+)
+from p2p_models.pick2place.ground_truth import GoalScorer
+from p2p_models.pick2place.labels import CLEARANCE
 from p2p_models.pick2place.policy import Placement, best_feasible, rank_placements
+from p2p_models.pick2place.refinement import model_view_scores, refine, top_views
+from p2p_models.pick2place.seating import seat
 
 POLICY_STREAM = 0x706F6C31
 """Second word of the policy's Generator seed (grasp sampling, exploration)."""
@@ -116,20 +132,31 @@ def random_placement(c: Candidates, rng: np.random.Generator) -> Placement | Non
 
 
 def decide(model: AffordanceModel, c: Candidates, workspace: Workspace,
-           rng: np.random.Generator, epsilon: float = 0.0, top: int = 200
-           ) -> tuple[Placement | None, bool]:
-    """The chosen placement (module docstring) and whether it was an exploratory one."""
+           rng: np.random.Generator, epsilon: float = 0.0, top: int = 200,
+           refine_cfg: RefineConfig | None = None, ranked_views: int = 16
+           ) -> tuple[Placement | None, bool, Candidates]:
+    """The chosen placement (module docstring), whether it was an exploratory one, and the
+    candidates it indexes (with the refined views, restricted to the ``ranked_views`` best,
+    when ``refine_cfg`` has rounds)."""
     if epsilon > 0 and rng.random() < epsilon:
-        return random_placement(c, rng), True
+        return random_placement(c, rng), True, c
+    kernels = model.object(c.grasp_volumes) if c.grasps else None
+    if refine_cfg is not None and refine_cfg.rounds and kernels is not None:
+        c, scores = refine(c, model_view_scores(model, kernels), refine_cfg)
+        c = top_views(c, scores, ranked_views)
     ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
                              c.T_world_C, top=top, clearance=CLEARANCE,
-                             volumes=c.grasp_volumes)
-    return best_feasible(ranked, admissible(workspace)), False
+                             volumes=c.grasp_volumes, kernels=kernels)
+    return best_feasible(ranked, admissible(workspace)), False, c
 
 
 def _choice(p: Placement | None, c: Candidates, explored: bool = False) -> Choice:
-    attempt = None if p is None else Attempt(p.T_pick, p.a_insert, p.T_place)
-    return Choice(attempt, explored, p, c)
+    """The attempt of a chosen placement, seated by its contact along ``a_insert``
+    (:func:`p2p_models.pick2place.seating.seat`)."""
+    if p is None:
+        return Choice(None, explored, None, c)
+    p = seat(p, c, CLEARANCE, c.press)
+    return Choice(Attempt(p.T_pick, p.a_insert, p.T_place), explored, p, c)
 
 
 def model_decider(model: AffordanceModel, cand_cfg: CandidateConfig, epsilon: float = 0.0,
@@ -140,30 +167,44 @@ def model_decider(model: AffordanceModel, cand_cfg: CandidateConfig, epsilon: fl
             c = make_candidates(inp, cand_cfg, rng, shell_predictor)
         except ObjectTooLarge:
             return Choice(None, reason=OBJECT_TOO_LARGE)
-        p, explored = decide(model, c, ws, rng, epsilon)
+        p, explored, c = decide(model, c, ws, rng, epsilon, refine_cfg=cand_cfg.refine)
         return _choice(p, c, explored)
     return choose
 
 
-def oracle_decider(cand_cfg: CandidateConfig, max_error_deg: float = 20.0) -> Decider:
+def oracle_choice_decider(cand_cfg: CandidateConfig) -> Decider:
     """Ground truth's choice among the candidates (module docstring)."""
     def choose(inp: AgentInput, ws: Workspace, rng: np.random.Generator) -> Choice:
         if inp.truth.T_world_goal is None:
-            raise UserError("the oracle needs a goal pose: block insertion only")
-        c = make_candidates(inp, cand_cfg, rng)
-        labels = demo_labels(c, inp.truth.T_world_object0, inp.truth.T_world_goal,
-                             max_error_deg, max_labels=len(c.grasps))
-        T_O0 = c.T_world_C @ c.tsdf.T_cam_O
-        for lab in labels:
-            u, v = lab.uv
-            T_place, T_world_O = place_from_pixel(lab.uv, float(lab.depth[v, u]), c.intrinsics,
-                                                  lab.T_world_V, lab.T_pick, T_O0,
-                                                  c.tsdf.inside_points(), CLEARANCE)
-            p = Placement(float("nan"), -1, -1, lab.uv, lab.d, object_rotation(
-                lab.T_pick[:3, :3], T_place[:3, :3]), lab.T_pick, T_place, T_world_O)
+            raise UserError("oracle-choice needs a goal pose: block insertion only")
+        try:
+            c = make_candidates(inp, cand_cfg, rng)
+        except ObjectTooLarge:
+            return Choice(None, reason=OBJECT_TOO_LARGE)
+        if not c.grasps:
+            return _choice(None, c)
+        goal = GoalScorer(c, inp.truth.T_world_object0, inp.truth.T_world_goal)
+        c, _ = refine(c, goal.view_scores, cand_cfg.refine)
+        T_O0, inside = c.T_world_C @ c.tsdf.T_cam_O, c.tsdf.inside_points()
+        for g in goal.ranked(c):
+            T_pick, (u, v) = c.grasps[g.grasp].T_world_G, g.uv
+            T_place, T_world_O = place_from_pixel(g.uv, float(c.depths[g.view, v, u]),
+                                                  c.intrinsics, c.views[g.view], T_pick,
+                                                  T_O0, inside, CLEARANCE)
+            p = Placement(-g.error, g.view, g.grasp, g.uv, c.directions[g.view].copy(),
+                          object_rotation(T_pick[:3, :3], T_place[:3, :3]), T_pick, T_place,
+                          T_world_O)
             if admissible(ws)(p):
                 return _choice(p, c)
         return _choice(None, c)
+    return choose
+
+
+def demonstrator_decider() -> Decider:
+    """The task's demonstrator (``oracle``): its attempt from the episode's ground truth."""
+    def choose(inp: AgentInput, ws: Workspace, rng: np.random.Generator) -> Choice:
+        attempt = inp.truth.demonstration()
+        return Choice(attempt, reason="" if attempt else NO_PLACEMENT)
     return choose
 
 

@@ -107,7 +107,7 @@ def loss_metrics(losses: list[float], start: float, **extra: Any) -> dict[str, A
             "seconds": time.perf_counter() - start}
 
 
-LOSS_COLUMNS = ("step", "loss")
+LOSS_COLUMNS = ("step", "loss", "heldout")
 
 
 def loss_log_path(checkpoint: Path) -> Path:
@@ -115,21 +115,36 @@ def loss_log_path(checkpoint: Path) -> Path:
     return Path(checkpoint).with_suffix(".losses.csv")
 
 
-def write_loss_log(checkpoint: Path, losses: list[float]) -> Path:
-    """Every optimiser step's loss, one row each (``step`` from 0), beside the checkpoint."""
+def write_loss_log(checkpoint: Path, losses: list[float],
+                   heldout: dict[int, float] | None = None) -> Path:
+    """Every optimiser step's loss, one row each (``step`` from 0), beside the checkpoint;
+    ``heldout`` maps a step count to the held-out loss after that many steps (its row is
+    the step before: ``step`` = count - 1; a count of 0, before any step, gets a row of its
+    own with an empty ``loss``)."""
+    heldout = heldout or {}
     path = loss_log_path(checkpoint)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(LOSS_COLUMNS)
-        w.writerows((i, repr(float(x))) for i, x in enumerate(losses))
+        if 0 in heldout:
+            w.writerow((-1, "", repr(float(heldout[0]))))
+        w.writerows((i, repr(float(x)), repr(float(heldout[i + 1])) if i + 1 in heldout
+                     else "") for i, x in enumerate(losses))
     return path
 
 
 def read_loss_log(path: Path) -> list[float]:
-    """The losses of a log written by :func:`write_loss_log`, in step order."""
+    """The train losses of a log written by :func:`write_loss_log`, in step order."""
     with open(path, newline="") as f:
-        return [float(r["loss"]) for r in csv.DictReader(f)]
+        return [float(r["loss"]) for r in csv.DictReader(f) if r["loss"]]
+
+
+def read_heldout_log(path: Path) -> list[tuple[int, float]]:
+    """``(steps taken, held-out loss)`` of a log written by :func:`write_loss_log`."""
+    with open(path, newline="") as f:
+        return [(int(r["step"]) + 1, float(r["heldout"])) for r in csv.DictReader(f)
+                if r.get("heldout")]
 
 
 def write_tensorboard(log_dir: Path, run: str, losses: list[float]) -> None:

@@ -39,9 +39,15 @@ from p2p_bench.tables.profiles import Profile
 from p2p_data.config import to_dict
 from p2p_data.errors import UserError
 from p2p_data.generation.cluster import dask_client
-from p2p_data.generation.config import SETTINGS, GenConfig
+from p2p_data.generation.config import GenConfig
 from p2p_data.generation.generate import RunOptions, default_workers, generate
 from p2p_data.tasks import get_task
+
+
+def _settings(table: str) -> tuple[str, ...]:
+    """The test settings that are the table's columns (a task may have more: block
+    insertion's parallel-jaw settings are run by hand, ``p2p-bench evaluate``)."""
+    return tuple(PAPER_TABLES[table].settings)
 
 
 @dataclass(frozen=True)
@@ -90,7 +96,7 @@ def columns_with_rows(runs: Path, table: str, method: str) -> set[str]:
     out = set()
     for path in (runs / "rows" / table / method).glob("*.csv"):
         m = pattern.match(path.name)
-        if m and m.group(1) in SETTINGS[table]:
+        if m and m.group(1) in _settings(table):
             out.add(TrainCell(table, method, int(m.group(2) or 0), 0).column(m.group(1)))
     return out
 
@@ -218,7 +224,7 @@ def _train_or_skip(cell: TrainCell, store: Path, profile: Profile, runs: Path,
     try:
         train_cell(cell, store, profile, checkpoint_path(runs, cell), progress)
     except UserError as exc:
-        for s in SETTINGS[cell.table]:
+        for s in _settings(cell.table):
             write_skip(runs, cell.table, cell.method, cell.column(s), f"training failed: {exc}")
         return False
     return True
@@ -238,7 +244,7 @@ def run_cell(cell: TrainCell, store: Path, profile: Profile, runs: Path,
     setting without rows (the same files as a local run); counts of evaluations run, kept
     and skipped. What a cluster worker runs (:func:`run_table` with ``scheduler``)."""
     counts = {"run": 0, "cached": 0, "skipped": 0, "left": 0}
-    settings = SETTINGS[cell.table]
+    settings = _settings(cell.table)
     if not checkpoint_path(runs, cell).exists() and not _train_or_skip(cell, store, profile,
                                                                        runs, progress):
         counts["skipped"] += len(settings)
@@ -302,7 +308,7 @@ def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...]
     runs, seeds = Path(runs), tuple(seeds if seeds is not None else profile.seeds)
     claim_runs(runs, profile, objects)
     skip_unplanned(runs, table, profile, methods)
-    settings = SETTINGS[table]
+    settings = _settings(table)
     cells = plan(table, profile, methods, seeds)
     todo = [c for c in cells if not all(rows_path(runs, c, s).exists() for s in settings)]
     counts = {"run": 0, "cached": sum(len(settings) for c in cells if c not in todo),
@@ -320,7 +326,7 @@ def _locally(todo: list[TrainCell], store: Path, profile: Profile, runs: Path,
              objects: TestObjects, hours: float | None, progress: bool,
              say: Callable[[str], None], counts: dict[str, int]) -> dict[str, int]:
     """Every stage of ``todo`` here, one at a time, none started after ``hours``."""
-    table, settings = todo[0].table, SETTINGS[todo[0].table]
+    table, settings = todo[0].table, _settings(todo[0].table)
     bar = Progress(total=sum((not checkpoint_path(runs, c).exists())
                              + sum(not rows_path(runs, c, s).exists() for s in settings)
                              for c in todo), say=say, start=time.perf_counter())

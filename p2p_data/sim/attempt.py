@@ -1,17 +1,22 @@
-"""Executing one pick-and-place attempt with the virtual gripper.
+"""Executing one pick-and-place attempt with a virtual end effector.
 
 An attempt is ``(T_pick, a_insert, T_place)``: gripper poses ``T_world_G`` (4x4, m) when
 grasping and when releasing, and the unit insertion direction (world). Execution, in order:
 
 1. **Reach**: every TCP position on the path below must lie in the workspace, else
    ``unreachable`` (nothing moves).
-2. **Approach** along the gripper's ``+z`` from ``approach`` m back to ``T_pick``, jaws open;
-   any gripper contact deeper than ``contact_tol`` gives ``grasp_failed``.
-3. **Close** both fingers onto the object (:meth:`Gripper.close_on`); nothing between the
-   jaws gives ``grasp_failed``.
+2. **Approach** along the tool's ``+z`` from ``approach`` m back to ``T_pick``, jaws open;
+   any contact deeper than ``contact_tol`` gives ``grasp_failed``. A guarded approach (the
+   suction cup) instead stops where the cup first touches the object, at most ``reach_past``
+   m beyond ``T_pick`` (``grasp_failed`` if it touches nothing); contact with anything else
+   fails the grasp.
+3. **Grip** (:meth:`p2p_data.sim.end_effector.EndEffector.grip`): the fingers close onto the
+   object, or the cup seals on it; nothing between the jaws, or no seal, gives
+   ``grasp_failed``.
 4. **Lift** ``lift`` m straight up with physics running: the object hangs on a fixed
-   constraint limited to the gripper's friction force; if it slips more than ``slip_tol`` m or
-   ``slip_angle_deg`` relative to the gripper, ``grasp_failed``. A gripper contact on the way
+   constraint limited to the end effector's hold force (fingers: friction; cup: suction);
+   if it slips more than ``slip_tol`` m or ``slip_angle_deg`` relative to the end
+   effector, ``grasp_failed``. A gripper contact on the way
    up gives ``collision``.
 5. **Pre-place**: the gripper (holding the object rigidly) goes to ``T_place`` backed off
    ``backoff`` m along ``-a_insert``.
@@ -35,7 +40,8 @@ import numpy as np
 
 from p2p_data.config import require
 from p2p_data.geometry import invert_transform, rotation_angle_deg
-from p2p_data.sim.gripper import MAX_OPENING, Gripper
+from p2p_data.sim.end_effector import EndEffector
+from p2p_data.sim.gripper import MAX_OPENING
 from p2p_data.sim.workspace import Workspace
 from p2p_data.sim.world import SimEnv, pybullet
 from p2p_data.store.schema import REASONS
@@ -100,6 +106,8 @@ class AttemptConfig:
     step: float = 0.004
     contact_tol: float = 0.001
     """Penetration allowed before two bodies count as colliding (m)."""
+    reach_past: float = 0.015
+    """How far (m) a guarded approach may go beyond ``T_pick`` to touch the object."""
     lift_steps: int = 120
     slip_tol: float = 0.005
     slip_angle_deg: float = 5.0
@@ -109,7 +117,8 @@ class AttemptConfig:
     def __post_init__(self) -> None:
         require(min(self.approach, self.lift, self.backoff) >= 0, "distances must be >= 0")
         require(0 < self.step <= 0.02, f"step must be in (0, 0.02] m, got {self.step}")
-        require(self.contact_tol >= 0, "contact_tol must be >= 0")
+        require(self.contact_tol >= 0 and self.reach_past >= 0,
+                "contact_tol and reach_past must be >= 0")
         require(self.lift_steps >= 1 and self.settle_steps >= 24, "too few physics steps")
         require(self.on_contact in ("fail", "stop"), "on_contact must be 'fail' or 'stop'")
 
@@ -155,7 +164,8 @@ def first_contact(env: SimEnv, movers: tuple[int, ...], others: list[int], tol: 
 class _Run:
     """State of one execution: env, gripper, held object, constraint."""
 
-    def __init__(self, env: SimEnv, gripper: Gripper, obj: int, cfg: AttemptConfig) -> None:
+    def __init__(self, env: SimEnv, gripper: EndEffector, obj: int, cfg: AttemptConfig
+                 ) -> None:
         self.env, self.gripper, self.obj, self.cfg = env, gripper, obj, cfg
         self.others = [b for b in env.bodies() if b not in (*gripper.bodies, obj)]
         self.constraint: int | None = None
@@ -176,14 +186,14 @@ class _Run:
         c = self.env.client
         for b in self.gripper.bodies:
             c.setCollisionFilterPair(b, self.obj, -1, -1, 0)
-        pos_g, quat_g = c.getBasePositionAndOrientation(self.gripper.palm)
+        pos_g, quat_g = c.getBasePositionAndOrientation(self.gripper.anchor)
         pos_o, quat_o = c.getBasePositionAndOrientation(self.obj)
         inv = c.invertTransform(pos_g, quat_g)
         rel_p, rel_q = c.multiplyTransforms(inv[0], inv[1], pos_o, quat_o)
-        self.constraint = c.createConstraint(self.gripper.palm, -1, self.obj, -1,
+        self.constraint = c.createConstraint(self.gripper.anchor, -1, self.obj, -1,
                                              pybullet.JOINT_FIXED, [0, 0, 0], rel_p,
                                              [0, 0, 0], rel_q, [0, 0, 0, 1])
-        c.changeConstraint(self.constraint, maxForce=self.gripper.config.max_hold_force)
+        c.changeConstraint(self.constraint, maxForce=self.gripper.max_hold_force)
 
     def release(self) -> None:
         c = self.env.client
@@ -191,17 +201,18 @@ class _Run:
             c.removeConstraint(self.constraint)
             self.constraint = None
         self.env.set_pose(self.obj, self.env.pose(self.obj))  # zero its velocity
-        self.gripper.move(self.gripper.T_world_G, MAX_OPENING)
+        self.gripper.open()
 
     def restore_filters(self) -> None:
         for b in self.gripper.bodies:
             self.env.client.setCollisionFilterPair(b, self.obj, -1, -1, 1)
 
 
-def gripper_free(env: SimEnv, gripper: Gripper, T_world_G: np.ndarray, opening: float,
+def gripper_free(env: SimEnv, gripper: EndEffector, T_world_G: np.ndarray, opening: float,
                  ignore: tuple[int, ...], tol: float) -> bool:
-    """Whether the gripper at ``T_world_G`` with jaw ``opening`` (m) touches no body but those
-    in ``ignore`` deeper than ``tol`` (m); the gripper is parked afterwards."""
+    """Whether the end effector at ``T_world_G`` (with jaw ``opening`` m, where it has jaws)
+    touches no body but those in ``ignore`` deeper than ``tol`` (m); it is parked
+    afterwards."""
     others = [b for b in env.bodies() if b not in (*gripper.bodies, *ignore)]
     gripper.move(T_world_G, opening)
     free = first_contact(env, gripper.bodies, others, tol) is None
@@ -220,7 +231,7 @@ def path_positions(attempt: Attempt, cfg: AttemptConfig) -> np.ndarray:
     return np.array([T[:3, 3] for T in poses])
 
 
-def execute(env: SimEnv, gripper: Gripper, obj: int, attempt: Attempt, cfg: AttemptConfig,
+def execute(env: SimEnv, gripper: EndEffector, obj: int, attempt: Attempt, cfg: AttemptConfig,
             workspace: Workspace) -> Execution:
     """Run ``attempt`` on body ``obj`` (see the module docstring); the gripper is parked
     afterwards and every collision filter restored."""
@@ -245,19 +256,53 @@ def _execute(run: _Run, attempt: Attempt, workspace: Workspace) -> Execution:
 
 
 def _pick(run: _Run, T_pick: np.ndarray) -> Execution | None:
-    """Approach, close and lift; a failed Execution, or None with the object held."""
+    """Approach, grip and lift; a failed Execution, or None with the object held."""
     cfg, gripper = run.cfg, run.gripper
-    for T in _line(T_pick, T_pick[:3, 2], cfg.approach, cfg.step):
-        gripper.move(T, MAX_OPENING)
-        hit = run.gripper_contact()
+    if gripper.guarded_approach:
+        T_grip = _touch(run, T_pick)
+        if isinstance(T_grip, Execution):
+            return T_grip
+    else:
+        T_grip = T_pick
+        for T in _line(T_pick, T_pick[:3, 2], cfg.approach, cfg.step):
+            gripper.move(T, MAX_OPENING)
+            hit = run.gripper_contact()
+            if hit:
+                return Execution("grasp_failed", f"approach hits body {hit[1]} ({hit[2]:.4f} m)")
+    why = gripper.grip(run.obj)
+    if why:
+        return Execution("grasp_failed", why)
+    return _lift(run, T_grip)
+
+
+def _touch(run: _Run, T_pick: np.ndarray, touching: float = 5e-4) -> np.ndarray | Execution:
+    """A guarded approach along ``T_pick``'s ``+z``: the pose where the end effector comes
+    within ``touching`` m of the object, or a failed Execution."""
+    cfg, gripper, env = run.cfg, run.gripper, run.env
+    z = T_pick[:3, 2]
+    T = T_pick.copy()
+    T[:3, 3] -= cfg.approach * z
+    left = cfg.approach + cfg.reach_past
+    while True:
+        gripper.move(T)
+        hit = run.gripper_contact(exclude_object=True)
         if hit:
             return Execution("grasp_failed", f"approach hits body {hit[1]} ({hit[2]:.4f} m)")
-    if gripper.close_on(run.obj) is None:
-        return Execution("grasp_failed", "nothing between the jaws")
-    return _lift(run, T_pick)
+        gap = min((p[8] for b in gripper.bodies
+                   for p in env.client.getClosestPoints(b, run.obj, cfg.step + 0.001)),
+                  default=float("inf"))
+        if gap <= touching:
+            return T
+        if left <= 0:
+            return Execution("grasp_failed", f"the approach touches nothing within "
+                             f"{cfg.reach_past * 1000:.0f} mm past T_pick")
+        advance = min(cfg.step, left, max(gap - touching / 2, 1e-4))
+        T = T.copy()
+        T[:3, 3] += advance * z
+        left -= advance
 
 
-def pick_and_lift(env: SimEnv, gripper: Gripper, obj: int, T_pick: np.ndarray,
+def pick_and_lift(env: SimEnv, gripper: EndEffector, obj: int, T_pick: np.ndarray,
                   cfg: AttemptConfig) -> Execution:
     """Only the picking part of an attempt: approach, close, lift by ``cfg.lift`` and check
     for slip. ``failure`` None means the object was lifted and held; the gripper then
@@ -272,12 +317,12 @@ def pick_and_lift(env: SimEnv, gripper: Gripper, obj: int, T_pick: np.ndarray,
         gripper.park()
 
 
-def _lift(run: _Run, T_pick: np.ndarray) -> Execution | None:
+def _lift(run: _Run, T_grip: np.ndarray) -> Execution | None:
     cfg, env, gripper = run.cfg, run.env, run.gripper
     T_G_obj0 = invert_transform(gripper.T_world_G) @ env.pose(run.obj)
     run.grasp()
     for i in range(1, cfg.lift_steps + 1):
-        T = T_pick.copy()
+        T = T_grip.copy()
         T[2, 3] += cfg.lift * i / cfg.lift_steps
         gripper.move(T)
         env.step()

@@ -1,6 +1,6 @@
-"""A floating two-finger parallel-jaw gripper (Robotiq 2F-85-like) as kinematic bodies.
+"""End effector ``parallel-jaw``: a floating two-finger gripper (Robotiq 2F-85-like).
 
-Gripper frame ``G`` (the tool centre point, TCP)
+Gripper frame ``G`` (the tool frame of :mod:`p2p_data.sim.end_effector`)
     * origin midway between the two finger pads' centres;
     * ``+z`` the approach direction: the palm normal, pointing from the palm past the
       fingertips towards the object (for placing, ``+z`` is ``a_insert``);
@@ -29,6 +29,7 @@ import numpy as np
 
 from p2p_data.config import require
 from p2p_data.geometry import make_transform
+from p2p_data.sim.end_effector import PARK, EndEffector
 from p2p_data.sim.world import SimEnv
 
 MAX_OPENING = 0.085
@@ -36,7 +37,6 @@ FINGER_HALF = (0.011, 0.004, 0.0225)
 FINGER_Z = -0.0125  # centre of the finger box along G's z
 PALM_HALF = (0.035, 0.06, 0.02)
 PALM_Z = -0.055
-PARK = make_transform(translation=(50.0, 50.0, -50.0))
 
 
 @dataclass(frozen=True)
@@ -77,8 +77,11 @@ def insertion_rotation(a_insert: Sequence[float], up: Sequence[float] = (0.0, 0.
     return np.column_stack([x, np.cross(z, x), z])
 
 
-class Gripper:
+class Gripper(EndEffector):
     """The gripper's three bodies in one env, and where they are."""
+
+    name = "parallel-jaw"
+    guarded_approach = False
 
     def __init__(self, env: SimEnv, config: GripperConfig | None = None,
                  bodies: tuple[int, int, int] | None = None) -> None:
@@ -105,6 +108,23 @@ class Gripper:
     def bodies(self) -> tuple[int, int, int]:
         return (self.palm, *self.fingers)
 
+    @property
+    def anchor(self) -> int:
+        return self.palm
+
+    @property
+    def max_hold_force(self) -> float:
+        return self.config.max_hold_force
+
+    def open(self) -> None:
+        self.move(self.T_world_G, MAX_OPENING)
+
+    def grip(self, body: int) -> str | None:
+        return None if self.close_on(body) is not None else "nothing between the jaws"
+
+    def in_env(self, env: SimEnv) -> Gripper:
+        return Gripper(env, self.config, bodies=self.bodies)
+
     def move(self, T_world_G: np.ndarray, opening: float | None = None) -> None:
         """Teleport the gripper to ``T_world_G`` with a jaw ``opening`` (m; default: keep)."""
         if opening is not None:
@@ -115,10 +135,6 @@ class Gripper:
         self.T_world_G = T.copy()
         self.env.set_pose(self.palm, T @ make_transform(translation=(0.0, 0.0, PALM_Z)))
         self._place_fingers(T, self._inner)
-
-    def park(self) -> None:
-        """Move the gripper out of the scene, fully open."""
-        self.move(PARK, MAX_OPENING)
 
     def finger_gap(self, body: int, finger: int) -> float:
         """Signed distance (m) from one finger to ``body`` (negative: penetrating); inf if

@@ -17,6 +17,7 @@ region being the task's instruction).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,6 +28,7 @@ from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.camera import Camera, Intrinsics
 from p2p_data.config import from_dict
 from p2p_data.geometry import pose_to_matrix
+from p2p_data.sim.attempt import Attempt
 from p2p_data.sim.captures import CaptureSet
 from p2p_data.store.episodes import Store, committed_episodes, read_arrays
 from p2p_data.store.schema import BODY_KINDS, decode_depth
@@ -45,6 +47,10 @@ class Truth:
     T_world_goal: np.ndarray | None
     body_poses: np.ndarray
     body_kinds: tuple[str, ...]
+    demonstration: Callable[[], Attempt | None] = lambda: None
+    """The task's demonstrator's attempt on this episode, made when asked (None: the task
+    has none): :meth:`p2p_data.tasks.base.Task.demonstration` on a live scene, the stored
+    demonstration of a stored episode."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,6 +70,9 @@ class AgentInput:
     view_target: np.ndarray
     """(3,) point (m) the placement views look at."""
     truth: Truth
+    end_effector: str = "parallel-jaw"
+    """What the scene is picked with (:data:`p2p_data.sim.END_EFFECTORS`): the agent's picks
+    must be of this kind."""
 
 
 def from_scene(scene: Scene, task: str) -> AgentInput:
@@ -77,9 +86,11 @@ def from_scene(scene: Scene, task: str) -> AgentInput:
     records = sorted(obs.bodies, key=lambda b: b.body)
     poses = np.stack([pose_to_matrix(b.position, b.quat_xyzw) for b in records])
     truth = Truth(scene.object_mesh.copy().apply_transform(T0), T0,
-                  target.get("target/T_world_goal"), poses, tuple(b.kind for b in records))
+                  target.get("target/T_world_goal"), poses, tuple(b.kind for b in records),
+                  lambda: spec.demonstration(scene))
     return AgentInput(task, scene.seed, obs.captures, ov.depth, ov.mask, ov.camera,
-                      spec.support_z, spec.view_target(target), truth)
+                      spec.support_z, spec.view_target(target), truth,
+                      scene.config.end_effector)
 
 
 def _stored_captures(store: Store, a: dict[str, np.ndarray]) -> CaptureSet:
@@ -99,9 +110,13 @@ def _stored_truth(store: Store, a: dict[str, np.ndarray], meta: dict[str, Any],
     used = used[np.argsort(a["bodies/body_id"][used], kind="stable")]
     poses = a["bodies/T_world_body"][used]
     kinds = tuple(BODY_KINDS[int(k)] for k in a["bodies/kind"][used])
-    mesh = get_task(store.attrs["task"]).stored_object_mesh(meta["task_state"], library)
+    spec = get_task(store.attrs["task"])
+    mesh = spec.stored_object_mesh(meta["task_state"], library)
+    demo = (Attempt(a["attempts/T_pick"][0], a["attempts/a_insert"][0],
+                    a["attempts/T_place"][0])
+            if spec.learns_from_demos and "attempts/T_pick" in a else None)
     return Truth(mesh.copy().apply_transform(T0), T0, a.get("target/T_world_goal"), poses,
-                 kinds)
+                 kinds, lambda: demo)
 
 
 def from_store(store: Store, index: int, library: ObjectLibrary | None = None) -> AgentInput:
@@ -121,4 +136,5 @@ def from_store(store: Store, index: int, library: ObjectLibrary | None = None) -
     return AgentInput(task, int(a["episode/seed"]), _stored_captures(store, a),
                       decode_depth(a["object_view/depth"]), a["object_view/mask"].astype(bool),
                       Camera(intr, a["object_view/T_world_cam"]), spec.support_z,
-                      spec.view_target(target), truth)
+                      spec.view_target(target), truth,
+                      store.attrs["task_config"].get("end_effector", "parallel-jaw"))

@@ -10,7 +10,8 @@ Callers dispatch through it; adding a task is one module and one registry line.
 
 A scene (each task's own class) has ``env``, ``config``, ``seed``, ``target`` (body id),
 ``records``, ``saved`` (in-memory initial state), ``snapshot`` (a rebuildable world),
-``gripper``, ``workspace``, ``capture_centre`` (the point the captures look at, m),
+``gripper`` (the end effector, :mod:`p2p_data.sim.end_effector`), ``workspace``,
+``capture_centre`` (the point the captures look at, m),
 ``object_mesh`` (the object to place in its own frame), ``task_state()``,
 ``target_arrays()`` (its ``target/*`` arrays) and ``evaluate(execution, env)``.
 :func:`observe` renders its captures, object view and ground truth from the saved initial
@@ -32,7 +33,6 @@ from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.geometry import OrientedBox
 from p2p_data.sim.attempt import Attempt, Outcome, execute
 from p2p_data.sim.captures import CaptureConfig, CaptureSet, capture
-from p2p_data.sim.gripper import Gripper
 from p2p_data.sim.object_view import ObjectView, object_view
 from p2p_data.sim.state import BodyRecord
 from p2p_data.sim.world import SimConfig, SimEnv
@@ -42,12 +42,15 @@ from p2p_data.store.schema import ArraySpec
 @dataclass(frozen=True)
 class DirectionCone:
     """A task's prior on insertion directions: ``n`` unit vectors within ``half_angle_deg``
-    of ``axis`` (world), with world z at most ``max_z`` when given."""
+    of ``axis`` (world), with world z at most ``max_z`` when given, refined around the best
+    ones in ``refine_rounds`` rounds."""
 
     axis: tuple[float, float, float]
     half_angle_deg: float
     n: int
     max_z: float | None = None
+    refine_rounds: int = 0
+    """Rounds of coarse-to-fine refinement around the best-scoring directions (0: none)."""
 
 
 @dataclass(frozen=True)
@@ -94,6 +97,10 @@ class Task(ABC):
     """What the task's target box is called in pictures."""
     support_z: float
     """Height (m) of the surface the object to place stands on."""
+    press: float = 0.0
+    """How far (m) an agent may plan its insertion past the contact it expects: a task whose
+    insertion is a guarded move (it stops on contact, block insertion) lets the move find
+    the floor its reconstruction cannot see; 0 where any contact fails (the shelf)."""
     test_sets: tuple[str, ...] = ()
     """Object sets the task's test episodes can draw from (the first is the default);
     empty for a task with fixed objects."""
@@ -139,6 +146,11 @@ class Task(ABC):
                            ) -> trimesh.Trimesh:
         """The same mesh from a stored episode's task state."""
 
+    def demonstration(self, scene: Any) -> Attempt | None:
+        """The task's demonstrator's attempt on a built scene, from ground truth (the
+        ``oracle`` rung of the results); None for a task without one."""
+        return None
+
     def pool_notes(self, config: Any, split: str) -> list[str]:
         """Lines worth printing before generating ``split``: objects of its set that cannot
         serve, with their reasons (none for a task with fixed objects)."""
@@ -159,7 +171,6 @@ def run_attempt(scene: Any, attempt: Attempt) -> Outcome:
     """Execute ``attempt`` on the scene's initial state, in a world rebuilt from its snapshot
     (never in ``scene.env``, whose contact bookkeeping remembers earlier attempts)."""
     with SimEnv.from_snapshot(scene.snapshot) as env:
-        gripper = Gripper(env, scene.gripper.config, bodies=scene.gripper.bodies)
-        ex = execute(env, gripper, scene.target, attempt, scene.config.attempt,
-                     scene.workspace)
+        ex = execute(env, scene.gripper.in_env(env), scene.target, attempt,
+                     scene.config.attempt, scene.workspace)
         return scene.evaluate(ex, env)

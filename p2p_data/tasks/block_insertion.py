@@ -4,7 +4,15 @@ Table I of the paper (Ravens' ``block-insertion-sixdof`` with the paper's pose r
 
 World frame
     The table top is the plane z = 0; x and y as Ravens' workspace (x 0.25..0.75 m,
-    y -0.5..0.5 m). The gripper is the floating one of :mod:`p2p_data.sim.gripper`, unrestricted.
+    y -0.5..0.5 m). The end effector floats, unrestricted.
+
+Settings
+    ``id`` and ``ood`` (the fixture tilts below) pick with Ravens' suction cup
+    (:mod:`p2p_data.sim.suction`), as Ravens' benchmark does; ``id-parallel-jaw`` and
+    ``ood-parallel-jaw`` pick with the parallel-jaw gripper (:mod:`p2p_data.sim.gripper`), a
+    harder extra setting: with the camera side up while placing, the jaws' closing axis is
+    horizontal, and the L-block's closing axes lie along its arms, so the seated pose is
+    reachable only where an arm happens to be horizontal there.
 
 Randomizations (from the episode's Generator, in this order)
     * block: x U[0.35, 0.65] m, y U[-0.35, -0.15] m, resting flat on the table (block origin
@@ -28,10 +36,12 @@ Success Conditions
     degrees, z, roll and pitch ignored) is reported as ``ravens_success`` in the details.
 
 Demonstrator
-    :func:`oracle_attempt` grasps the block from above across one arm (four candidates: either
-    arm, either finger order), inserts along the slot normal and releases 1 mm above the
-    seated pose; of the candidates whose gripper poses are collision-free it takes the one
-    whose camera side faces most upwards at the place pose.
+    :func:`oracle_attempt` inserts along the slot normal and releases 1 mm above the seated
+    pose. Suction: the cup on the block's top face at ``SUCTION_POINT``, rolled about its axis
+    so that the camera side is up at the place pose (a Pick2Place action exactly). Parallel
+    jaw: from above across one arm (four candidates: either arm, either finger order); of
+    the candidates whose gripper poses are collision-free it takes the one whose camera side
+    faces most upwards at the place pose.
 """
 
 from __future__ import annotations
@@ -55,11 +65,13 @@ from p2p_data.config import require
 from p2p_data.geometry import (
     OrientedBox,
     euler_to_matrix,
+    invert_transform,
     make_transform,
     matrix_to_euler,
     sample_euler,
     transform_points,
 )
+from p2p_data.sim import check_end_effector, make_end_effector
 from p2p_data.sim.attempt import (
     Attempt,
     AttemptConfig,
@@ -69,7 +81,8 @@ from p2p_data.sim.attempt import (
     pose_error,
 )
 from p2p_data.sim.captures import CaptureConfig
-from p2p_data.sim.gripper import Gripper
+from p2p_data.sim.end_effector import EndEffector
+from p2p_data.sim.gripper import insertion_rotation
 from p2p_data.sim.object_view import ObjectViewConfig
 from p2p_data.sim.state import BodyRecord, record
 from p2p_data.sim.workspace import Workspace
@@ -83,6 +96,22 @@ OOD_TILT = ((-2 * PI / 5, -PI / 5), (PI / 5, 2 * PI / 5))
 GRASP_DEPTH = 0.006  # TCP below the block's top face (m)
 GRASP_ALONG_ARM = 0.035  # TCP along an arm from the inner corner (m), clear of the other arm
 TABLE_HALF = (0.5, 0.6, 0.025)
+SUCTION_POINT = (0.004, 0.004)
+"""Where (m, block frame x, y) the demonstrator's cup sits on the top face: on the corner
+square, as near the centre of mass (just outside the L, at 15.4 mm, 15.4 mm) as the 10 mm
+cup allows."""
+ENDS = {"": "suction", "-parallel-jaw": "parallel-jaw"}
+"""Setting suffix -> end effector."""
+
+
+def parse_setting(setting: str) -> tuple[str, str]:
+    """``(distribution, end_effector)`` of a setting (module docstring)."""
+    for suffix, ee in ENDS.items():
+        base = setting[: len(setting) - len(suffix)] if suffix else setting
+        if setting.endswith(suffix) and base in ("id", "ood"):
+            return base, ee
+    raise ValueError(f"unknown block-insertion setting {setting!r}; one of "
+                     f"{', '.join(BlockInsertion.settings)}")
 
 
 @dataclass(frozen=True)
@@ -96,6 +125,8 @@ class BlockTaskConfig:
     """Success position tolerance (m)."""
     rot_tol_deg: float = 10.0
     """Success rotation tolerance (degrees)."""
+    end_effector: str = "suction"
+    """``suction`` (Ravens' cup) or ``parallel-jaw`` (module docstring)."""
     scene_centre: tuple[float, float, float] = (0.5, 0.0, 0.08)
     """Point the 24 captures look at (m)."""
     capture: CaptureConfig = field(default_factory=CaptureConfig)
@@ -108,6 +139,7 @@ class BlockTaskConfig:
                 f"{self.distribution!r}")
         require(0 < self.pos_tol <= 0.1 and 0 < self.rot_tol_deg <= 90,
                 "pos_tol must be in (0, 0.1] m and rot_tol_deg in (0, 90]")
+        check_end_effector(self.end_effector)
 
 
 @dataclass(eq=False)
@@ -117,7 +149,7 @@ class BlockScene:
     env: SimEnv
     config: BlockTaskConfig
     seed: int
-    gripper: Gripper
+    gripper: EndEffector
     block: int
     fixture: int
     T_world_fixture: np.ndarray
@@ -192,7 +224,7 @@ def build_block_scene(env: SimEnv, cfg: BlockTaskConfig, seed: int) -> BlockScen
     block = add_block(env, T_block)
     T_fix = sample_fixture_pose(rng, cfg.distribution, cfg.fixture)
     fixture = add_fixture(env, cfg.fixture, T_fix)
-    gripper = Gripper(env)
+    gripper = make_end_effector(cfg.end_effector, env)
     env.settle(max_steps=480)
     bm, fm = block_mesh(), fixture_mesh(cfg.fixture)
     records = [record(env, table, "table", "table", np.array([-np.array(TABLE_HALF),
@@ -222,8 +254,23 @@ def oracle_attempt(scene: BlockScene) -> Attempt:
     scene's initial state, which this restores)."""
     scene.env.client.restoreState(scene.saved)
     T_block0 = scene.env.pose(scene.block)
-    lift = make_transform(translation=(0.0, 0.0, 0.001))
-    T_goal = scene.T_world_seated @ lift
+    T_goal = scene.T_world_seated @ make_transform(translation=(0.0, 0.0, 0.001))
+    if scene.config.end_effector == "suction":
+        return suction_demo(T_block0, T_goal)
+    return _jaw_demo(scene, T_block0, T_goal)
+
+
+def suction_demo(T_block0: np.ndarray, T_goal: np.ndarray) -> Attempt:
+    """The cup at :data:`SUCTION_POINT` on the top face, inserted along the goal's ``-z``
+    (the slot normal, into the slot) with the camera side up, released at ``T_goal``."""
+    a_insert = -T_goal[:3, 2]
+    cup = transform_points(T_goal, np.array([[*SUCTION_POINT, BLOCK_HEIGHT / 2]]))[0]
+    T_place = make_transform(insertion_rotation(a_insert), cup)
+    T_pick = T_block0 @ invert_transform(T_goal) @ T_place
+    return Attempt(T_pick, a_insert, T_place)
+
+
+def _jaw_demo(scene: BlockScene, T_block0: np.ndarray, T_goal: np.ndarray) -> Attempt:
     backoff = scene.config.attempt.backoff
     candidates = []
     for T_block_G in block_grasps():
@@ -270,12 +317,13 @@ class BlockInsertion(Task):
 
     name = "block-insertion"
     config_type = BlockTaskConfig
-    settings = ("id", "ood")
+    settings = ("id", "ood", "id-parallel-jaw", "ood-parallel-jaw")
     default_attempts = 1
     max_attempts = 1
     learns_from_demos = True
-    directions = DirectionCone((0.0, 0.0, -1.0), 60.0, 64)
+    directions = DirectionCone((0.0, 0.0, -1.0), 88.0, 128, refine_rounds=4)
     top_down = TopDownBounds((0.25, 0.75), (-0.5, 0.5), (0.0, 0.3), 0.003125)
+    press = 0.03
     target_label = "fixture"
     support_z = 0.0
 
@@ -286,8 +334,9 @@ class BlockInsertion(Task):
                ycb_root: str = "") -> BlockTaskConfig:
         require(not test_set and not ycb_root, "block insertion has no object sets: drop "
                 "--test-set and --ycb-root")
-        return BlockTaskConfig(distribution=setting, capture=capture,  # type: ignore[arg-type]
-                               sim=sim)
+        distribution, ee = parse_setting(setting)
+        return BlockTaskConfig(distribution=distribution,  # type: ignore[arg-type]
+                               end_effector=ee, capture=capture, sim=sim)
 
     def build_scene(self, env: SimEnv, config: BlockTaskConfig, seed: int,
                     library: object = None) -> BlockScene:
@@ -307,6 +356,9 @@ class BlockInsertion(Task):
         """The demonstrator's attempt and its outcome (``n`` is 1)."""
         attempt = oracle_attempt(scene)
         return [(attempt, run_attempt(scene, attempt))]
+
+    def demonstration(self, scene: BlockScene) -> Attempt:
+        return oracle_attempt(scene)
 
     def view_target(self, target: dict[str, np.ndarray]) -> np.ndarray:
         return np.asarray(BLOCK_VIEW_TARGET, dtype=float)

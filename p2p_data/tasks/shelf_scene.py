@@ -64,9 +64,10 @@ from p2p_data.geometry import (
     transform_points,
 )
 from p2p_data.seeding import split_of_seed
+from p2p_data.sim import make_end_effector
 from p2p_data.sim.attempt import AttemptConfig, Execution, Outcome, pose_error
 from p2p_data.sim.captures import CaptureConfig
-from p2p_data.sim.gripper import Gripper
+from p2p_data.sim.end_effector import EndEffector
 from p2p_data.sim.object_view import ObjectViewConfig
 from p2p_data.sim.state import BodyRecord, record
 from p2p_data.sim.workspace import Workspace
@@ -99,6 +100,8 @@ class ShelfTaskConfig:
     unstable_tol: float = 0.03
     unstable_angle_deg: float = 30.0
     region_tol: float = 0.005
+    end_effector: str = "parallel-jaw"
+    """The shelf is picked with the parallel-jaw gripper (:mod:`p2p_data.sim.gripper`)."""
     capture: CaptureConfig = SHELF_CAPTURE
     object_view: ObjectViewConfig = field(default_factory=ObjectViewConfig)
     attempt: AttemptConfig = field(default_factory=AttemptConfig)
@@ -118,6 +121,8 @@ class ShelfTaskConfig:
         require(self.pool >= 2, f"pool must be >= 2, got {self.pool}")
         require(self.collision in ("hull", "coacd"), f"collision must be hull or coacd, got "
                 f"{self.collision!r}")
+        require(self.end_effector == "parallel-jaw", f"the shelf is picked with the "
+                f"parallel-jaw gripper, got end_effector={self.end_effector!r}")
         require(self.attempt.on_contact == "fail", "shelf placing fails on any contact: "
                 "attempt.on_contact must be 'fail'")
 
@@ -133,7 +138,7 @@ class ShelfScene:
     env: SimEnv
     config: ShelfTaskConfig
     seed: int
-    gripper: Gripper
+    gripper: EndEffector
     shelf: ShelfParams
     T_world_shelf: np.ndarray
     region: OrientedBox
@@ -330,7 +335,7 @@ def build_shelf_scene(env: SimEnv, cfg: ShelfTaskConfig, seed: int,
     shelf = add_shelf(env, params, T_shelf)
     table = env.add_box(TABLE_HALF, make_transform(translation=(*TABLE_CENTRE, TABLE_HALF[2])),
                         rgba=(0.55, 0.45, 0.35, 1.0))
-    gripper = Gripper(env)
+    gripper = make_end_effector(cfg.end_effector, env)
     region = target_region(params, T_shelf)
     board_top = float(params.level_tops[-1])
     for resamples in range(20):  # noqa: B007 (kept: how many draws were rejected)

@@ -23,10 +23,15 @@ Conventions, as the paper:
   the grasp only, not on ``d``, because the gripper and the view turn together. This is the
   rotation :func:`p2p_models.object.tsdf.rotate_tsdf` applies.
 * Placement from a pixel: the ray through pixel (u, v) of view V hits the scene at depth
-  ``D(u, v)``; the insertion ends there: the volume centre goes to that point, backed off
-  along ``-a_insert`` until the object's foremost point along ``a_insert`` is ``clearance``
-  short of it (:func:`place_from_pixel`). Looking straight down, that rests the object
-  ``clearance`` above the surface; into a tilted slot, it seats the object along the slot.
+  ``D(u, v)``; the volume centre goes on the line through that point along ``a_insert``
+  (:func:`place_from_pixel`, first backed off until the object's foremost point is
+  ``clearance`` short of it). The pixel fixes the placement across the insertion direction;
+  how deep it goes is then the first contact of the object slid along that line
+  (:func:`seat_along`: every object point against a narrow, nearly parallel render along
+  ``a_insert``, :func:`contact_depth`): looking straight down, the object rests
+  ``clearance`` above the surface; into a tilted slot, it goes in until its front is
+  ``clearance`` short of the slot's floor, wherever the centre's own line lands (for an
+  L-block, the volume centre lies outside the L).
 * ``f_p`` (:func:`pick_from_place`): ``T_pick = T_object^-1 T_place`` with ``T_object =
   T_world_O T_world_O0^-1``; its rotation is the one fixed by ``R_object`` and ``a_insert``.
 """
@@ -73,6 +78,38 @@ def forward_extent(points_O: np.ndarray, R_world_O: np.ndarray, d: Sequence[floa
     return float((np.asarray(points_O) @ np.asarray(R_world_O).T @ np.asarray(d)).max())
 
 
+def pixel_ray(uv: Sequence[float], intr: Intrinsics) -> np.ndarray:
+    """(3,) the view-frame ray through pixel ``uv`` = (u, v), scaled to z = 1."""
+    return np.array([(float(uv[0]) - intr.cx) / intr.fx, (float(uv[1]) - intr.cy) / intr.fy,
+                     1.0])
+
+
+def contact_depth(ray: np.ndarray, q_V: np.ndarray, depth: np.ndarray, intr: Intrinsics,
+                  clearance: float, iterations: int = 4) -> float:
+    """The z (m, view frame) of the object's centre on ``ray`` (3,) when, slid along the
+    ray, it comes ``clearance`` m short of the scene: ``q_V`` (N, 3) the object's points
+    about its centre (view axes), ``depth`` (H, W) the view's rendered z-depth (0: nothing
+    there). Each point bounds the centre's z by the scene's depth at its own pixel; the
+    points' pixels are re-found at the new z ``iterations`` times (perspective moves them a
+    little). With nothing under the object, the ray's own pixel's depth is used."""
+    h, w = depth.shape
+    u0 = int(np.clip(np.rint(ray[0] * intr.fx + intr.cx), 0, w - 1))
+    v0 = int(np.clip(np.rint(ray[1] * intr.fy + intr.cy), 0, h - 1))
+    z = float(depth[v0, u0]) if depth[v0, u0] > 0 else float(depth.max())
+    for _ in range(iterations):
+        P = ray * z + q_V
+        ok = P[:, 2] > 1e-3
+        u = np.rint(intr.fx * P[ok, 0] / P[ok, 2] + intr.cx).astype(int)
+        v = np.rint(intr.fy * P[ok, 1] / P[ok, 2] + intr.cy).astype(int)
+        inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+        D = depth[v[inside], u[inside]]
+        seen = D > 0
+        if not seen.any():
+            break
+        z = float((D[seen] - clearance - q_V[ok][inside][seen, 2]).min())
+    return z
+
+
 def place_from_pixel(uv: Sequence[float], depth: float, intr: Intrinsics,
                      T_world_V: np.ndarray, T_pick: np.ndarray, T_world_O0: np.ndarray,
                      points_O: np.ndarray, clearance: float = 0.005
@@ -80,10 +117,9 @@ def place_from_pixel(uv: Sequence[float], depth: float, intr: Intrinsics,
     """``(T_place, T_world_O)`` for placing at pixel ``uv`` = (u, v) of view ``T_world_V``,
     whose rendered depth there is ``depth`` (m), with the grasp ``T_pick`` on the object
     whose volume frame was ``T_world_O0`` at the grasp; ``points_O`` (N, 3) the object's
-    occupied points in O, for the back-off. The view's z axis is the insertion direction."""
-    u, v = float(uv[0]), float(uv[1])
-    ray = np.array([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, 1.0])
-    hit = T_world_V[:3, :3] @ (depth * ray) + T_world_V[:3, 3]
+    occupied points in O, for the back-off. The view's z axis is the insertion direction.
+    :func:`seat_along` then sets how deep the placement goes."""
+    hit = T_world_V[:3, :3] @ (depth * pixel_ray(uv, intr)) + T_world_V[:3, 3]
     R_insert = T_world_V[:3, :3] @ M_GV.T
     T_G_O = invert_transform(T_pick) @ T_world_O0
     R_world_O = R_insert @ T_G_O[:3, :3]
@@ -91,6 +127,21 @@ def place_from_pixel(uv: Sequence[float], depth: float, intr: Intrinsics,
     centre = hit - (forward_extent(points_O, R_world_O, d) + clearance) * d
     T_world_O = make_transform(R_world_O, centre)
     return T_world_O @ invert_transform(T_G_O), T_world_O
+
+
+def seat_along(T_world_O: np.ndarray, points_O: np.ndarray, patch: np.ndarray,
+               patch_intr: Intrinsics, T_world_P: np.ndarray, clearance: float = 0.005
+               ) -> np.ndarray:
+    """``T_world_O`` moved along the insertion direction until the object comes
+    ``clearance`` short of the scene: ``patch`` (H, W) z-depth rendered by a narrow camera
+    ``T_world_P`` looking along the direction with the volume centre on its optical axis
+    (nearly parallel rays, so the slot's walls hide little of its floor, as a view's
+    diverging rays do); ``points_O`` (N, 3) the object's occupied points in O."""
+    q_P = np.asarray(points_O) @ (T_world_P[:3, :3].T @ T_world_O[:3, :3]).T
+    z = contact_depth(np.array([0.0, 0.0, 1.0]), q_P, patch, patch_intr, clearance)
+    out = T_world_O.copy()
+    out[:3, 3] = T_world_P[:3, :3] @ np.array([0.0, 0.0, z]) + T_world_P[:3, 3]
+    return out
 
 
 def pick_from_place(T_world_O: np.ndarray, T_place: np.ndarray, T_world_O0: np.ndarray

@@ -5,17 +5,21 @@ From an :class:`p2p_data.tasks.agent_input.AgentInput`:
 1. the object's **shell** from the object view (``oracle``: the true mesh ray-cast through the
    mask; ``learned``: the UNet of a shell checkpoint), and its **TSDF**
    (:mod:`p2p_models.object.tsdf`);
-2. up to ``grasps.k`` diverse **grasps** on the shell (:mod:`p2p_models.object.grasps`); each gives
-   one object orientation per view. The default, 72 grasps with approach rotations every
-   10 degrees about the closing axis, is the paper's "72 object orientations": placing needs
-   the object's full rotation within 10 degrees, which 30-degree steps rarely give;
+2. the **picks** on the shell, of the scene's end effector (``AgentInput.end_effector``),
+   each giving one object orientation per view. Parallel jaw: up to ``grasps.k`` diverse
+   antipodal grasps (:mod:`p2p_models.object.grasps`; by default 72, approach rotations
+   every 10 degrees about the closing axis). Suction: the best sealing point near the
+   centre with 72 rolls about its normal, every 5 degrees
+   (:mod:`p2p_models.object.suction_grasps`). Either way 72 picks: the paper's "72 object
+   orientations";
 3. the **scene representation** fitted to the 24 captures (``tsdf``: open3d's fused TSDF;
    ``nerf``: :mod:`p2p_models.scene.nerf`), and the **insertion directions**, evenly in a
    cone (:func:`p2p_models.scene.views.insertion_directions`) whose axis and width are
    task priors: shelf, 16 directions within 40 degrees of +y (into the shelf), never upward;
-   block insertion, 64 directions within 60 degrees of straight down, since the fixture's
-   slot can face anywhere in that cone (its tilt is the benchmark's variable) and the
-   placement's rotation tolerance is 10 degrees;
+   block insertion, 128 directions within 88 degrees of straight down (ID slots tilt 4-46
+   degrees from vertical, OOD 51-83), refined around the best-scoring ones in 4 rounds
+   (:mod:`p2p_models.pick2place.refinement`), since a steep slot must be entered within a
+   few degrees of its normal;
 4. the **views**: depth rendered along each direction from ``view_distance`` m behind the
    task's view target (:mod:`p2p_models.scene.views`), at the captures' intrinsics.
 """
@@ -29,15 +33,23 @@ import torch
 
 from p2p_data.camera import Intrinsics
 from p2p_data.config import require
+from p2p_data.errors import UserError
 from p2p_data.tasks import get_task
 from p2p_data.tasks.agent_input import AgentInput
 from p2p_models.object.grasps import Grasp, GraspConfig, sample_grasps
 from p2p_models.object.predictors import check_shell, shell_factory
 from p2p_models.object.shell import Shell, ShellPredictor, reconstruct
+from p2p_models.object.suction_grasps import SuctionGraspConfig, sample_suction_grasps
 from p2p_models.object.tsdf import ObjectTSDF, TSDFConfig, shell_tsdf
 from p2p_models.pick2place.policy import grasp_tsdfs
 from p2p_models.scene.representation import SceneRepresentation, TSDFScene
 from p2p_models.scene.views import insertion_directions, view_pose
+
+PATCH_DISTANCE = 1.5
+"""Metres back along ``-d`` of the narrow seating view (rays within 3 degrees of ``d``)."""
+PATCH_SIZE = 0.24
+"""Width (m) the seating view covers at the placement (the largest object is 0.2 m)."""
+PATCH_PIXELS = 96
 
 
 @dataclass(frozen=True)
@@ -62,31 +74,62 @@ class DirectionPrior:
 
 
 @dataclass(frozen=True)
+class RefineConfig:
+    """How the directions are refined (:mod:`p2p_models.pick2place.refinement`); ``rounds``
+    0: not at all."""
+
+    rounds: int = 4
+    keep: int = 3
+    ring: int = 6
+    step_deg: float = 6.0
+    max_z: float | None = None
+    """World z bound of the new directions (the task's cone's, e.g. never upward)."""
+
+    def __post_init__(self) -> None:
+        require(self.rounds >= 0 and self.keep >= 1 and self.ring >= 3,
+                "rounds must be >= 0, keep >= 1 and ring >= 3")
+        require(0 < self.step_deg <= 30, f"step_deg must be in (0, 30], got {self.step_deg}")
+
+    @property
+    def extra_views(self) -> int:
+        return self.rounds * self.keep * self.ring
+
+
+@dataclass(frozen=True)
 class CandidateConfig:
     """How an episode's candidates are made (module docstring)."""
 
     directions: DirectionPrior
     grasps: GraspConfig = field(
         default_factory=lambda: GraspConfig(rotations=36, k=72, min_angle_deg=8.0))
+    suction: SuctionGraspConfig = field(default_factory=SuctionGraspConfig)
+    refine: RefineConfig = field(default_factory=lambda: RefineConfig(rounds=0))
     tsdf: TSDFConfig = field(default_factory=TSDFConfig)
     shell: str = "oracle"
     shell_checkpoint: str | None = None
     scene: str = "tsdf"
     view_distance: float = 0.4
     """Metres from the view target back along ``-d`` to each view's camera."""
+    press: float = 0.0
+    """How far (m) past the expected contact the placement goes (the task's
+    :attr:`p2p_data.tasks.base.Task.press`: its guarded insertion stops at the real one)."""
 
     def __post_init__(self) -> None:
         check_shell(self.shell, self.shell_checkpoint)
         require(self.scene in ("tsdf", "nerf"), f"scene must be 'tsdf' or 'nerf', got "
                 f"{self.scene!r}")
         require(0.1 <= self.view_distance <= 2.0, "view_distance must be in [0.1, 2] m")
+        require(0.0 <= self.press <= 0.1, f"press must be in [0, 0.1] m, got {self.press}")
 
     @classmethod
     def for_task(cls, task: str, **changes: object) -> CandidateConfig:
         """The defaults with the task's insertion-direction prior
         (:attr:`p2p_data.tasks.base.Task.directions`)."""
-        c = get_task(task).directions
-        return replace(cls(DirectionPrior(c.axis, c.half_angle_deg, c.n, c.max_z)), **changes)
+        spec = get_task(task)
+        c = spec.directions
+        return replace(cls(DirectionPrior(c.axis, c.half_angle_deg, c.n, c.max_z),
+                           refine=RefineConfig(rounds=c.refine_rounds, max_z=c.max_z),
+                           press=spec.press), **changes)
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,6 +151,8 @@ class Candidates:
     """(V, H, W) float32 depth (m) rendered along each direction, 0 = nothing."""
     view_target: np.ndarray
     view_distance: float
+    press: float = 0.0
+    """How far (m) past the expected contact placements go (:attr:`CandidateConfig.press`)."""
 
     @property
     def T_world_C(self) -> np.ndarray:
@@ -117,6 +162,29 @@ class Candidates:
         """``(T_world_V, depth (H, W))`` of one more view, along ``d``."""
         T = view_pose(self.view_target, d, self.view_distance)
         return T, self.scene.render_depth(self.intrinsics, T)
+
+    def render_patch(self, centre: np.ndarray, d: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, Intrinsics]:
+        """``(T_world_P, depth (H, W), intrinsics)``: a narrow view along ``d`` with
+        ``centre`` (3,) on its axis, ``PATCH_DISTANCE`` m back, ``PATCH_SIZE`` m across there
+        (nearly parallel rays, for seating a placement:
+        :func:`p2p_models.object.conversion.seat_along`)."""
+        T = view_pose(centre, d, PATCH_DISTANCE)
+        fov = float(np.degrees(2 * np.arctan(PATCH_SIZE / 2 / PATCH_DISTANCE)))
+        intr = Intrinsics.from_fov(PATCH_PIXELS, PATCH_PIXELS, fov)
+        return T, self.scene.render_depth(intr, T), intr
+
+
+def pick_candidates(shell: Shell, inp: AgentInput, cfg: CandidateConfig,
+                    rng: np.random.Generator) -> list[Grasp]:
+    """The picks of the scene's end effector on ``shell`` (module docstring, step 2)."""
+    samplers = {"parallel-jaw": lambda: sample_grasps(shell, inp.support_z, rng, cfg.grasps),
+                "suction": lambda: sample_suction_grasps(shell, inp.support_z, rng,
+                                                         cfg.suction)}
+    if inp.end_effector not in samplers:
+        raise UserError(f"Pick2Place has no pick sampler for the {inp.end_effector!r} end "
+                        f"effector; one of {', '.join(samplers)}")
+    return samplers[inp.end_effector]()
 
 
 def _predictor(inp: AgentInput, cfg: CandidateConfig) -> ShellPredictor:
@@ -139,7 +207,7 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     shell = reconstruct(shell_predictor or _predictor(inp, cfg), inp.object_depth,
                         inp.object_mask, cam.intrinsics, cam.T_world_cam)
     tsdf = shell_tsdf(shell, cfg.tsdf)
-    grasps = sample_grasps(shell, inp.support_z, rng, cfg.grasps)
+    grasps = pick_candidates(shell, inp, cfg, rng)
     volumes = (grasp_tsdfs(tsdf, grasps, cam.T_world_cam[:3, :3]) if grasps
                else torch.zeros((0, *tsdf.values.shape)))
     scene = _scene(cfg)
@@ -149,4 +217,4 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     intr = inp.captures.intrinsics
     depths = np.stack([scene.render_depth(intr, T) for T in views]).astype(np.float32)
     return Candidates(shell, tsdf, grasps, volumes, scene, intr, dirs, views, depths,
-                      np.asarray(inp.view_target, float), cfg.view_distance)
+                      np.asarray(inp.view_target, float), cfg.view_distance, cfg.press)

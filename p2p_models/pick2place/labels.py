@@ -18,8 +18,11 @@ score low).
   actions: the view is along ``a_insert``, the grasp is ``T_pick``, and the reward is the
   attempt's.
 
-``miss`` records how far (m) the label pixel's placement is from the labelled one (the pixel
-grid and the rendered depth limit it); labels missing by more than ``max_miss`` are dropped.
+The label pixel is the one whose ray passes nearest the labelled placement's volume centre
+(:func:`goal_pixel`): the pixel fixes the placement across the insertion direction, the
+scene's depth how deep it goes. ``miss`` records how far (m) that ray passes from the
+labelled centre (the pixel grid limits it); labels missing by more than ``max_miss`` are
+dropped.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ import torch
 from p2p_data.camera import Intrinsics
 from p2p_data.geometry import invert_transform, rotation_angle_deg
 from p2p_data.sim.gripper import insertion_rotation
-from p2p_models.object.conversion import forward_extent, tsdf_rotation
+from p2p_models.object.conversion import tsdf_rotation
 from p2p_models.object.tsdf import rotate_tsdf
 from p2p_models.pick2place.candidates import Candidates
 
@@ -57,30 +60,23 @@ class PlaceLabel:
     rot_error_deg: float
 
 
-def placed_centres(depth: np.ndarray, intr: Intrinsics, T_world_V: np.ndarray,
-                   back_off: float) -> tuple[np.ndarray, np.ndarray]:
-    """Pixels (N, 2) (u, v) with depth and the volume centres (N, 3) (m, world) their
-    placements put the object at, ``back_off`` m behind each pixel's scene point along the
-    view's axis (:func:`p2p_models.object.conversion.place_from_pixel`)."""
+def goal_pixel(c_target: np.ndarray, depth: np.ndarray, intr: Intrinsics,
+               T_world_V: np.ndarray) -> tuple[tuple[int, int], float] | None:
+    """The pixel whose scene point's line along the view's axis (the insertion direction)
+    passes nearest the volume centre ``c_target`` (3,) (m, world), and how far from it (m,
+    across the direction); None when the view sees nothing. The placement rule
+    (:func:`p2p_models.object.conversion.place_from_pixel`) puts the centre on that line,
+    as deep as the scene lets the object go (:func:`p2p_models.object.conversion.seat_along`)."""
     v, u = np.nonzero(depth > 0)
+    if len(u) == 0:
+        return None
     z = depth[v, u]
     rays = np.stack([(u - intr.cx) / intr.fx * z, (v - intr.cy) / intr.fy * z, z], axis=1)
-    hits = rays @ T_world_V[:3, :3].T + T_world_V[:3, 3]
-    return np.stack([u, v], axis=1), hits - back_off * T_world_V[:3, 2]
-
-
-def nearest_pixel(c_target: np.ndarray, depth: np.ndarray, intr: Intrinsics,
-                  T_world_V: np.ndarray, R_world_O: np.ndarray, points_O: np.ndarray
-                  ) -> tuple[tuple[int, int], float] | None:
-    """The pixel whose placement puts the volume centre nearest ``c_target`` (3,), and how
-    far from it (m); None when the view sees nothing."""
-    back = forward_extent(points_O, R_world_O, T_world_V[:3, 2]) + CLEARANCE
-    pix, centres = placed_centres(depth, intr, T_world_V, back)
-    if len(pix) == 0:
-        return None
-    dist = np.linalg.norm(centres - c_target, axis=1)
-    i = int(np.argmin(dist))
-    return (int(pix[i, 0]), int(pix[i, 1])), float(dist[i])
+    off = c_target - (rays @ T_world_V[:3, :3].T + T_world_V[:3, 3])
+    d = T_world_V[:3, 2]
+    across = np.linalg.norm(off - (off @ d)[:, None] * d, axis=1)
+    i = int(np.argmin(across))
+    return (int(u[i]), int(v[i])), float(across[i])
 
 
 def direction_for(R_pick: np.ndarray, R_world_O0: np.ndarray, R_world_O_goal: np.ndarray
@@ -104,10 +100,7 @@ def _label(c: Candidates, T_pick: np.ndarray, d: np.ndarray, T_world_O_goal: np.
            reward: float, rot_err: float, view: tuple[np.ndarray, np.ndarray] | None = None
            ) -> PlaceLabel | None:
     T_world_V, depth = view if view is not None else c.render(d)
-    T_world_O0 = c.T_world_C @ c.tsdf.T_cam_O
-    R_world_O = insertion_rotation(d) @ T_pick[:3, :3].T @ T_world_O0[:3, :3]
-    hit = nearest_pixel(T_world_O_goal[:3, 3], depth, c.intrinsics, T_world_V, R_world_O,
-                        c.tsdf.inside_points())
+    hit = goal_pixel(T_world_O_goal[:3, 3], depth, c.intrinsics, T_world_V)
     if hit is None:
         return None
     rot = tsdf_rotation(T_pick[:3, :3], c.T_world_C[:3, :3])

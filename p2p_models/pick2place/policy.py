@@ -24,7 +24,12 @@ import numpy as np
 import torch
 
 from p2p_data.camera import Intrinsics
-from p2p_models.object.conversion import M_GV, object_rotation, place_from_pixel, tsdf_rotation
+from p2p_models.object.conversion import (
+    M_GV,
+    object_rotation,
+    place_from_pixel,
+    tsdf_rotation,
+)
 from p2p_models.object.grasps import Grasp
 from p2p_models.object.tsdf import ObjectTSDF, rotate_tsdf
 from p2p_models.pick2place.affordance import AffordanceModel
@@ -78,16 +83,19 @@ def _top_pixels(model: AffordanceModel, depths: np.ndarray, kernels: torch.Tenso
 def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarray,
                     intr: Intrinsics, grasps: Sequence[Grasp], tsdf: ObjectTSDF,
                     T_world_C: np.ndarray, top: int = 100, clearance: float = 0.005,
-                    volumes: torch.Tensor | None = None, chunk: int = 16
-                    ) -> list[Placement]:
+                    volumes: torch.Tensor | None = None, chunk: int = 16,
+                    kernels: torch.Tensor | None = None) -> list[Placement]:
     """The ``top`` best placements over ``depths`` (V, H, W) (m) rendered from ``views``
     (V, 4, 4) ``T_world_V``, for ``grasps`` on the object whose TSDF is ``tsdf``, captured by
-    the object view at ``T_world_C``; ``volumes`` the grasps' rotated TSDFs if already made.
+    the object view at ``T_world_C``; ``volumes`` the grasps' rotated TSDFs and ``kernels``
+    their encodings, if already made.
     Each grasp's TSDF is encoded once; views are scored ``chunk`` at a time."""
     if not grasps:
         return []
-    vols = volumes if volumes is not None else grasp_tsdfs(tsdf, grasps, T_world_C[:3, :3])
-    kernels = model.object(vols)
+    if kernels is None:
+        vols = volumes if volumes is not None else grasp_tsdfs(tsdf, grasps,
+                                                               T_world_C[:3, :3])
+        kernels = model.object(vols)
     T_world_O0 = T_world_C @ tsdf.T_cam_O
     inside = tsdf.inside_points()
     out = []
@@ -106,3 +114,4 @@ def best_feasible(placements: Sequence[Placement],
                   feasible: Callable[[Placement], bool]) -> Placement | None:
     """The highest-scoring placement that ``feasible`` accepts, or None."""
     return next((p for p in placements if feasible(p)), None)
+

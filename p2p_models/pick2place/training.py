@@ -26,13 +26,14 @@ this is exactly the view of the scene turned about that axis, so the fixture's y
 the few demonstrations sample sparsely, is covered in full.
 
 :func:`train_affordance` draws samples uniformly from a buffer (a list that trial and error
-keeps appending to) from an explicit Generator and steps Adam.
+keeps appending to) from an explicit Generator and steps Adam; :func:`fit_affordance` does so
+until a held-out loss plateaus (:mod:`p2p_models.plateau`) and keeps the best weights.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -45,6 +46,7 @@ from p2p_models.pick2place.affordance import AffordanceModel, pixel_loss
 from p2p_models.pick2place.candidates import Candidates
 from p2p_models.pick2place.data_parallel import batch_loss, current_world, mean_over_ranks
 from p2p_models.pick2place.labels import PlaceLabel, orientation_error
+from p2p_models.plateau import Plateau, PlateauConfig
 
 NEG_DEG = 25.0
 """Orientation error (degrees) beyond which another grasp or view is a negative."""
@@ -193,10 +195,12 @@ def sample_loss(model: AffordanceModel, s: MapSample) -> torch.Tensor:
 
 def train_affordance(model: AffordanceModel, buffer: Sequence[MapSample],
                      cfg: AffordanceTrainConfig, rng: np.random.Generator,
-                     on_step: Callable[[int, float], None] | None = None) -> list[float]:
-    """``cfg.steps`` Adam steps on batches drawn uniformly from ``buffer``; the mean loss of
-    each step (``on_step(step, loss)`` after each). Under torchrun the batch is shared out
-    among the processes (:mod:`p2p_models.pick2place.data_parallel`)."""
+                     on_step: Callable[[int, float], None] | None = None,
+                     stop: Callable[[int], bool] | None = None) -> list[float]:
+    """Up to ``cfg.steps`` Adam steps on batches drawn uniformly from ``buffer``; the mean
+    loss of each step (``on_step(step, loss)`` after each; ``stop(steps_taken)`` True ends
+    training early). Under torchrun the batch is shared out among the processes
+    (:mod:`p2p_models.pick2place.data_parallel`)."""
     require(len(buffer) > 0, "no training samples: the data gave no labelled placement")
     world = current_world()
     require(cfg.batch % world.size == 0, f"batch {cfg.batch} must be a multiple of the "
@@ -215,5 +219,41 @@ def train_affordance(model: AffordanceModel, buffer: Sequence[MapSample],
         losses.append(mean_over_ranks(loss.item(), world))
         if on_step is not None:
             on_step(step, losses[-1])
+        if stop is not None and stop(step + 1):
+            break
     model.eval()
     return losses
+
+
+@torch.no_grad()
+def heldout_loss(model: AffordanceModel, samples: Sequence[MapSample]) -> float:
+    """The mean :func:`sample_loss` over ``samples`` (no augmentation), in eval mode."""
+    was = model.training
+    model.eval()
+    loss = float(np.mean([sample_loss(model, s).item() for s in samples]))
+    model.train(was)
+    return loss
+
+
+def fit_affordance(model: AffordanceModel, train: Sequence[MapSample],
+                   held_out: Sequence[MapSample], cfg: AffordanceTrainConfig,
+                   plateau: PlateauConfig, rng: np.random.Generator,
+                   on_step: Callable[[int, float], None] | None = None
+                   ) -> tuple[list[float], Plateau]:
+    """Train on ``train`` until the loss on ``held_out`` plateaus (:mod:`p2p_models.plateau`),
+    at most ``plateau.max_steps`` steps, and restore the best weights; without held-out
+    samples, ``plateau.max_steps`` steps. The train losses and the plateau's record."""
+    watch = Plateau(plateau)
+    steps = replace(cfg, steps=plateau.max_steps)
+
+    def stop(taken: int) -> bool:
+        return (bool(held_out) and watch.due(taken)
+                and watch.update(taken, heldout_loss(model, held_out), model))
+
+    if held_out:
+        watch.update(0, heldout_loss(model, held_out), model)
+    losses = train_affordance(model, train, steps, rng, on_step, stop)
+    if held_out and watch.curve[-1][0] != len(losses):  # ended on max_steps: the last one
+        watch.update(len(losses), heldout_loss(model, held_out), model)
+    watch.restore(model)
+    return losses, watch

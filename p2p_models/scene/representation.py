@@ -128,8 +128,13 @@ class TSDFScene:
         intr = resized(intr, height, width)
         # open3d reports growing its range-map buffers on stdout; keep that out of our output
         with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
-            out = self._ray_cast(intr, T_world_cam)
-        return np.ascontiguousarray(out["depth"].numpy()[..., 0], dtype=np.float32)
+            depth = self._ray_cast(intr, T_world_cam)["depth"].numpy()[..., 0]
+            if not (depth > 0).any():
+                # open3d sizes its range-map fragments on the first cast; when that cast
+                # needs more (a small image seeing much), it reallocates and returns an
+                # empty image: the second cast, with the grown buffers, is the real one
+                depth = self._ray_cast(intr, T_world_cam)["depth"].numpy()[..., 0]
+        return np.ascontiguousarray(depth, dtype=np.float32)
 
     def _ray_cast(self, intr: Intrinsics, T_world_cam: np.ndarray) -> dict:
         import open3d.core as o3c

@@ -60,3 +60,15 @@ def view_pose(target: Sequence[float], d: Sequence[float], distance: float) -> n
     along ``d``, world +Z up."""
     d = np.asarray(d, dtype=float) / np.linalg.norm(d)
     return make_transform(view_rotation(d), np.asarray(target, dtype=float) - distance * d)
+
+
+def ring_directions(d: Sequence[float], angle_deg: float, n: int,
+                    max_z: float | None = None) -> np.ndarray:
+    """(m, 3) unit directions ``angle_deg`` from ``d``, ``n`` evenly about it; with
+    ``max_z``, those whose world z exceeds it are left out (m <= n)."""
+    a = np.asarray(d, dtype=float)
+    a = a / np.linalg.norm(a)
+    e1, e2 = _basis(a)
+    t, phi = np.radians(angle_deg), np.arange(n) * 2 * np.pi / n
+    out = np.cos(t) * a + np.sin(t) * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
+    return out if max_z is None else out[out[:, 2] <= max_z + 1e-12]

@@ -15,8 +15,9 @@ from p2p_data.config import ConfigError
 from p2p_data.errors import UserError
 
 
-def test_the_registry_holds_the_paper_s_methods_and_the_oracle():
-    assert list(METHODS) == ["pick2place", "gt-state", "transporter", "oracle"]
+def test_the_registry_holds_the_paper_s_methods_and_the_oracles():
+    assert list(METHODS) == ["pick2place", "gt-state", "transporter", "oracle",
+                             "oracle-choice"]
     assert EVAL_METHODS == tuple(METHODS)
     assert TRAIN_METHODS == ("pick2place", "gt-state", "transporter")
     assert all(m.name == name for name, m in METHODS.items())
@@ -27,12 +28,13 @@ def test_an_unknown_method_is_one_clear_error():
         get_method("cliport")
 
 
-def test_the_oracle_trains_nothing_and_acts_on_block_insertion_only():
-    with pytest.raises(UserError, match="oracle needs no training"):
-        get_method("oracle").train(TrainRequest("block-insertion", ("x",)), Path("o.pt"))
-    with pytest.raises(ConfigError, match="oracle needs a goal pose"):
-        EvalConfig(task="shelf", method="oracle")
-    EvalConfig(task="block-insertion", method="oracle")
+@pytest.mark.parametrize("name", ["oracle", "oracle-choice"])
+def test_the_oracles_train_nothing_and_act_on_block_insertion_only(name):
+    with pytest.raises(UserError, match=f"{name} needs no training"):
+        get_method(name).train(TrainRequest("block-insertion", ("x",)), Path("o.pt"))
+    with pytest.raises(ConfigError, match=r"needs a goal pose|has no demonstrator"):
+        EvalConfig(task="shelf", method=name)
+    EvalConfig(task="block-insertion", method=name)
 
 
 @pytest.mark.parametrize("name", ["gt-state", "transporter"])

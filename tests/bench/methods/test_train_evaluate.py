@@ -42,7 +42,10 @@ def test_train_then_evaluate_block_insertion(demos, tmp_path, capsys):
     store = open_store(demos, mode="r")
     assert meta["datasets"][0].config_sha256 == store.attrs["config_sha256"]
     assert meta["datasets"][0].episodes == 3
-    assert meta["training"]["candidates"]["directions"]["n"] == 64
+    cand = meta["training"]["candidates"]
+    assert cand["directions"]["n"] == 128 and cand["refine"]["rounds"] == 4
+    assert meta["training"]["plateau"]["max_steps"] == 2
+    assert meta["metrics"]["stop"]["stopped"] == "max_steps"  # 2 steps: no plateau yet
 
     rows_csv = tmp_path / "rows.csv"
     assert bench_main(["evaluate", "--task", "block-insertion", "--setting", "id",
@@ -60,15 +63,16 @@ def test_train_then_evaluate_block_insertion(demos, tmp_path, capsys):
     assert saved["eval"]["episodes"] == 1 and saved["checkpoint"] == str(ckpt)
 
 
-def test_the_oracle_choice_reaches_the_goal(tmp_path, capsys):
+@pytest.mark.parametrize("method", ["oracle", "oracle-choice"])
+def test_the_oracles_reach_the_goal(method, tmp_path, capsys):
     rows_csv = tmp_path / "oracle.csv"
-    # test episode 1 (base seed 0) has grasps that reach its goal with the camera side up
-    assert bench_main(["evaluate", "--method", "oracle", "--task", "block-insertion",
+    # the suction cup reaches the seated pose in both (oracle-choice: 49 of the first 50)
+    assert bench_main(["evaluate", "--method", method, "--task", "block-insertion",
                        "--setting", "id", "--episodes", "2", "--out", str(rows_csv),
                        "--no-progress"]) == 0
     rows = list(csv.DictReader(rows_csv.open()))
-    assert [r["method"] for r in rows] == ["oracle", "oracle"]
-    assert rows[1]["success"] == "1" and rows[0]["reason"] == "no_feasible_placement"
+    assert [r["method"] for r in rows] == [method, method]
+    assert [r["success"] for r in rows] == ["1", "1"], [r["reason"] for r in rows]
 
 
 def test_shelf_trial_and_error_online(tmp_path, capsys):
@@ -88,7 +92,10 @@ def test_shelf_trial_and_error_online(tmp_path, capsys):
     (["train", "--data", "/nonexistent", "--out", "x.pt"], "not a pick2place episode store"),
     (["evaluate", "--checkpoint", "/nonexistent.pt", "--out", "r.csv"], "no affordance"),
     (["evaluate", "--out", "r.csv"], "needs --checkpoint"),
-    (["evaluate", "--method", "oracle", "--task", "shelf", "--out", "r.csv"], "goal pose"),
+    (["evaluate", "--method", "oracle-choice", "--task", "shelf", "--out", "r.csv"],
+     "goal pose"),
+    (["evaluate", "--method", "oracle", "--task", "shelf", "--out", "r.csv"],
+     "no demonstrator"),
     (["evaluate", "--setting", "sideways", "--checkpoint", "x.pt", "--out", "r.csv"],
      "setting"),
 ])

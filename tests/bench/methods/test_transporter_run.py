@@ -47,7 +47,7 @@ def test_train_and_evaluate_transporter(five_demos, tmp_path, capsys):
     model, meta = load_transporter(ckpt)
     assert meta["training"]["n_demos"] == 5 and meta["seeds"] == {"train": 3}
     assert meta["training"]["optim"]["steps"] == 2 and meta["training"]["optim"]["lr"] == 1e-3
-    assert 0.0 < float(model.pick_depth) < 0.04  # below the block's top face
+    assert abs(float(model.pick_depth)) < 0.002  # the suction cup's lip on the top face
     assert bench_main(["evaluate", "--method", "transporter", "--task", "block-insertion",
                        "--episodes", "1", "--checkpoint", str(ckpt), "--out", str(rows_csv),
                        "--no-progress"]) == 0

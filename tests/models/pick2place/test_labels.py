@@ -16,7 +16,7 @@ from p2p_models.pick2place.labels import (
     attempt_label,
     demo_labels,
     direction_for,
-    nearest_pixel,
+    goal_pixel,
     orientation_error,
 )
 
@@ -43,18 +43,21 @@ def test_direction_for_recovers_the_insertion_and_its_roll_error(roll):
         roll, abs=1e-4)
 
 
-def test_nearest_pixel_of_a_floor_seen_from_above():
+def test_goal_pixel_of_a_floor_seen_from_above():
     intr = Intrinsics.from_fov(41, 31, 60.0)  # principal point on pixel (20, 15)
     d = np.array([0.0, 0.0, -1.0])
     T_world_V = make_transform(view_rotation(d), (0.0, 0.0, 1.0))
     depth = np.ones((31, 41), np.float32)  # the floor z = 0, 1 m below the camera
-    points_O = np.array([[0.0, 0.0, -0.02], [0.0, 0.0, 0.02]])
-    # the centre pixel's placement: volume centre 2 cm + clearance above the floor
-    (u, v), miss = nearest_pixel(np.array([0.0, 0.0, 0.02 + CLEARANCE]), depth, intr,
-                                 T_world_V, np.eye(3), points_O)
-    assert (u, v) == (20, 15) and miss < 1e-9
-    assert nearest_pixel(np.zeros(3), np.zeros_like(depth), intr, T_world_V, np.eye(3),
-                         points_O) is None
+    # straight below the camera: the centre pixel, whatever the height above the floor
+    for z in (0.02, 0.3):
+        (u, v), miss = goal_pixel(np.array([0.0, 0.0, z]), depth, intr, T_world_V)
+        assert (u, v) == (20, 15) and miss < 1e-9
+    # off the axis the pixel whose floor point lies straight below the centre, not the one
+    # the camera's ray through the centre meets (that one is 30 % further out at z = 0.3)
+    (u, v), miss = goal_pixel(np.array([0.2, 0.0, 0.3]), depth, intr, T_world_V)
+    floor_x = (np.array([u, v]) - [intr.cx, intr.cy]) / intr.fx
+    assert miss <= 0.5 / intr.fx + 1e-9 and abs(np.hypot(*floor_x) - 0.2) <= 0.5 / intr.fx
+    assert goal_pixel(np.zeros(3), np.zeros_like(depth), intr, T_world_V) is None
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +83,9 @@ def test_demo_labels_place_the_object_at_the_goal(block_episode):
         _, T_world_O = place_from_pixel(lab.uv, float(lab.depth[v, u]), c.intrinsics,
                                         lab.T_world_V, lab.T_pick, T_O0,
                                         c.tsdf.inside_points(), CLEARANCE)
-        assert np.linalg.norm(T_world_O[:3, 3] - T_goal_O[:3, 3]) == pytest.approx(lab.miss)
+        off = T_world_O[:3, 3] - T_goal_O[:3, 3]
+        across = off - (off @ lab.d) * lab.d  # the pixel fixes it across the direction
+        assert np.linalg.norm(across) == pytest.approx(lab.miss, abs=1e-9)
         err = rotation_angle_deg(T_world_O[:3, :3], T_goal_O[:3, :3])
         assert err == pytest.approx(lab.rot_error_deg, abs=1e-6)
 
