@@ -63,6 +63,7 @@ from p2p_models.pick2place.training import (
     attempt_sample,
     demo_sample,
     fit_affordance,
+    mining,
     train_affordance,
 )
 from p2p_models.plateau import Plateau, PlateauConfig
@@ -228,22 +229,25 @@ def split_heldout(episodes: list[list[MapSample]], share: float
 
 
 def _fit(episodes: list[list[MapSample]], cfg: TrainRunConfig, progress: bool
-         ) -> tuple[AffordanceModel, list[float], Plateau]:
-    """The model fitted to the stored episodes (held-out plateau, then the refit)."""
+         ) -> tuple[AffordanceModel, list[float], Plateau, list[float] | None]:
+    """The model fitted to the stored episodes (held-out plateau, then the refit): the
+    model, the fit's losses, its plateau record and the refit's losses (None: no refit)."""
     train, held = split_heldout(episodes, cfg.holdout)
     model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model))
     rng = np.random.default_rng([cfg.seed, 0x7472616E])
     bar = StepBar(cfg.plateau.max_steps, "training", progress)
     losses, watch = fit_affordance(model, train, held, cfg.optim, cfg.plateau, rng, bar)
     bar.close()
-    if cfg.refit and held and watch.best_step > 0:
-        every = [s for ep in episodes for s in ep]
-        model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model))
-        bar = StepBar(watch.best_step, "refit on all", progress)
-        losses = train_affordance(model, every, replace(cfg.optim, steps=watch.best_step),
-                                  np.random.default_rng([cfg.seed, 0x72656669]), bar)
-        bar.close()
-    return model, losses, watch
+    if not (cfg.refit and held and watch.best_step > 0):
+        return model, losses, watch, None
+    every = [s for ep in episodes for s in ep]
+    model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model))
+    bar = StepBar(watch.best_step, "refit on all", progress)
+    refit = train_affordance(model, every, replace(cfg.optim, steps=watch.best_step),
+                             np.random.default_rng([cfg.seed, 0x72656669]), bar,
+                             mining(model, every, cfg.optim.mine_every))
+    bar.close()
+    return model, losses, watch, refit
 
 
 def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> dict[str, Any]:
@@ -259,18 +263,18 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
     data = open_training_data(cfg.data, cfg.task, cfg.episodes)
     episodes, counts = _collect(data, cfg, progress)
     if episodes:
-        model, losses, watch = _fit(episodes, cfg, progress)
+        model, losses, watch, refit = _fit(episodes, cfg, progress)
     else:
-        model, losses = seeded(cfg.seed, lambda: AffordanceModel(cfg.model)), []
+        model, losses, refit = seeded(cfg.seed, lambda: AffordanceModel(cfg.model)), [], None
         watch = Plateau(cfg.plateau)
     buffer = [s for ep in episodes for s in ep]
     rng = np.random.default_rng([cfg.seed, 0x6F6E6C6E])
     online = _online(model, buffer, cfg, rng, progress) if cfg.online_episodes else {}
-    metrics = loss_metrics(losses, start, **counts, samples=len(buffer), online=online,
-                           processes=world.size, stop=watch.summary(len(losses)),
-                           refit=bool(cfg.refit and watch.curve and watch.best_step))
+    metrics = loss_metrics(refit if refit is not None else losses, start, **counts,
+                           samples=len(buffer), online=online, processes=world.size,
+                           stop=watch.summary(len(losses)), refit=refit is not None)
     if world.is_main:
-        write_loss_log(out, losses, dict(watch.curve))
+        write_loss_log(out, losses, dict(watch.curve), refit)
         n_demos = counts["episodes"] if cfg.data else 0
         save_affordance(out, model, {"train": cfg.seed}, data.identities,
                         {**to_dict(cfg), "n_demos": n_demos,
@@ -320,10 +324,10 @@ class Pick2Place(Method):
     def describe(self, m: dict[str, Any], out: Path) -> str:
         stop = m["stop"]
         loss = ("no offline steps" if m["first_loss"] is None
-                else f"loss {m['first_loss']:.3f} -> {m['final_loss']:.3f} in {stop['steps']} "
-                     f"steps ({stop['stopped']}; best held-out "
-                     f"{_fmt(stop['best_heldout_loss'])} at step {stop['best_step']}"
-                     f"{', refit on all' if m['refit'] else ''})")
+                else f"loss {m['first_loss']:.3f} -> {m['final_loss']:.3f}; fit "
+                     f"{stop['steps']} steps ({stop['stopped']}; best held-out "
+                     f"{_fmt(stop['best_heldout_loss'])} at step {stop['best_step']})"
+                     f"{'; refit on all episodes for that many' if m['refit'] else ''}")
         online = m["online"]
         extra = (f"; online {online['successes']}/{online['episodes']} successes"
                  if online else "")

@@ -107,7 +107,11 @@ def loss_metrics(losses: list[float], start: float, **extra: Any) -> dict[str, A
             "seconds": time.perf_counter() - start}
 
 
-LOSS_COLUMNS = ("step", "loss", "heldout")
+LOSS_COLUMNS = ("phase", "step", "loss", "heldout")
+"""``phase``: ``fit`` (training, and the held-out search where there is one) or ``refit``
+(a fresh model on every episode for the best step count); ``step`` from 0 within a phase;
+``heldout``: the held-out loss after ``step + 1`` steps of the fit (empty where none was
+computed; step -1 is the loss before any step)."""
 
 
 def loss_log_path(checkpoint: Path) -> Path:
@@ -116,11 +120,11 @@ def loss_log_path(checkpoint: Path) -> Path:
 
 
 def write_loss_log(checkpoint: Path, losses: list[float],
-                   heldout: dict[int, float] | None = None) -> Path:
-    """Every optimiser step's loss, one row each (``step`` from 0), beside the checkpoint;
-    ``heldout`` maps a step count to the held-out loss after that many steps (its row is
-    the step before: ``step`` = count - 1; a count of 0, before any step, gets a row of its
-    own with an empty ``loss``)."""
+                   heldout: dict[int, float] | None = None,
+                   refit: list[float] | None = None) -> Path:
+    """Every optimiser step's loss beside the checkpoint (:data:`LOSS_COLUMNS`):
+    ``losses`` of the fit, ``heldout`` (steps taken -> held-out loss) and the ``refit``'s
+    losses, if any."""
     heldout = heldout or {}
     path = loss_log_path(checkpoint)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -128,23 +132,27 @@ def write_loss_log(checkpoint: Path, losses: list[float],
         w = csv.writer(f)
         w.writerow(LOSS_COLUMNS)
         if 0 in heldout:
-            w.writerow((-1, "", repr(float(heldout[0]))))
-        w.writerows((i, repr(float(x)), repr(float(heldout[i + 1])) if i + 1 in heldout
-                     else "") for i, x in enumerate(losses))
+            w.writerow(("fit", -1, "", repr(float(heldout[0]))))
+        w.writerows(("fit", i, repr(float(x)), repr(float(heldout[i + 1]))
+                     if i + 1 in heldout else "") for i, x in enumerate(losses))
+        w.writerows(("refit", i, repr(float(x)), "") for i, x in enumerate(refit or []))
     return path
 
 
 def read_loss_log(path: Path) -> list[float]:
-    """The train losses of a log written by :func:`write_loss_log`, in step order."""
+    """The train losses of the final model's training (the refit's where there was one),
+    in step order, from a log written by :func:`write_loss_log`."""
     with open(path, newline="") as f:
-        return [float(r["loss"]) for r in csv.DictReader(f) if r["loss"]]
+        rows = [r for r in csv.DictReader(f) if r["loss"]]
+    phase = "refit" if any(r["phase"] == "refit" for r in rows) else "fit"
+    return [float(r["loss"]) for r in rows if r["phase"] == phase]
 
 
 def read_heldout_log(path: Path) -> list[tuple[int, float]]:
-    """``(steps taken, held-out loss)`` of a log written by :func:`write_loss_log`."""
+    """``(steps taken, held-out loss)`` of the fit, from :func:`write_loss_log`'s log."""
     with open(path, newline="") as f:
         return [(int(r["step"]) + 1, float(r["heldout"])) for r in csv.DictReader(f)
-                if r.get("heldout")]
+                if r["phase"] == "fit" and r["heldout"]]
 
 
 def write_tensorboard(log_dir: Path, run: str, losses: list[float]) -> None:

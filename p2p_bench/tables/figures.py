@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from p2p_bench.methods.rollout import Rollout, model_decider, rollout
-from p2p_bench.methods.trainer import read_loss_log
+from p2p_bench.methods.trainer import read_heldout_log, read_loss_log
 from p2p_bench.tables.paper import (
     METHOD_LABELS,
     METHOD_ORDER,
@@ -206,18 +206,33 @@ def loss_curves(runs: Path) -> dict[str, dict[str, list[float]]]:
     return out
 
 
+def heldout_curves(runs: Path) -> dict[str, dict[str, list[tuple[int, float]]]]:
+    """Per table, each cell's held-out losses ``(steps, loss)`` where it has any."""
+    out: dict[str, dict[str, list[tuple[int, float]]]] = {}
+    for log in sorted((Path(runs) / "checkpoints").glob("*/*.losses.csv")):
+        points = read_heldout_log(log)
+        if points:
+            out.setdefault(log.parent.name, {})[log.name.removesuffix(".losses.csv")] = points
+    return out
+
+
 def training_curves(runs: Path, path: Path) -> plt.Figure | None:
     """Draw every cell's loss against steps, one panel per table (log scale where all
-    losses are positive); None when no checkpoint has a loss log."""
-    curves = loss_curves(runs)
+    losses are positive), with held-out losses as markers; None when no checkpoint has a
+    loss log."""
+    curves, held = loss_curves(runs), heldout_curves(runs)
     if not curves:
         return None
     fig, axes = plt.subplots(1, len(curves), figsize=(5.0 * len(curves), 3.4), squeeze=False)
     for ax, (table, cells) in zip(axes[0], curves.items(), strict=True):
         for name, losses in cells.items():
-            ax.plot(np.arange(len(losses)), losses, label=name, linewidth=0.8)
+            line, = ax.plot(np.arange(len(losses)), losses, label=name, linewidth=0.8)
+            points = held.get(table, {}).get(name)
+            if points:
+                ax.plot(*zip(*points, strict=True), "o-", color=line.get_color(),
+                        markersize=2.5, linewidth=0.6, label=f"{name} held-out")
         positive = all(x > 0 for losses in cells.values() for x in losses)
-        ax.set(xlabel="optimiser step", ylabel="training loss", title=table,
+        ax.set(xlabel="optimiser step", ylabel="loss", title=table,
                yscale="log" if positive else "linear")
         ax.legend(fontsize=6)
     fig.tight_layout()

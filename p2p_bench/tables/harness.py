@@ -14,7 +14,12 @@ The runs folder (``--runs``)::
     checkpoints/<table>/<cell>.pt           one per training cell
     checkpoints/<table>/<cell>.losses.csv   its loss per optimiser step
     rows/<table>/<method>/<setting>-<cell>.csv   per-episode rows (+ .json: the eval config)
+    rows/<table>/<rung>/<setting>-<rung>.csv     the ladder's rows (oracle, oracle-choice)
     rows/<table>/<method>/<column>.skip.json     a cell that could not be computed, and why
+
+The ladder's rungs (:data:`p2p_bench.tables.paper.LADDER`) train on nothing: a run
+evaluates them first, on the same test episodes, where the task allows them
+(:func:`run_ladder`).
 
 Caching: a finished evaluation's CSV appears only when complete (written aside, then
 renamed), and a checkpoint likewise; a rerun skips both, so a killed run resumes at the
@@ -34,7 +39,7 @@ from pathlib import Path
 
 from p2p_bench.methods import get_method
 from p2p_bench.methods.evaluation import EvalConfig, evaluate
-from p2p_bench.tables.paper import COLUMNS, METHOD_ORDER, PAPER_TABLES
+from p2p_bench.tables.paper import COLUMNS, LADDER, METHOD_ORDER, PAPER_TABLES
 from p2p_bench.tables.profiles import Profile
 from p2p_data.config import to_dict
 from p2p_data.errors import UserError
@@ -279,6 +284,44 @@ def _on_cluster(scheduler: str, todo: list[TrainCell], store: Path, profile: Pro
     return counts
 
 
+def ladder_rows_path(runs: Path, table: str, method: str, setting: str) -> Path:
+    return runs / "rows" / table / method / f"{setting}-{method}.csv"
+
+
+def run_ladder(table: str, profile: Profile, runs: Path, objects: TestObjects,
+               progress: bool, say: Callable[[str], None], hours: float | None = None
+               ) -> dict[str, int]:
+    """The ladder's rows (``oracle``, ``oracle-choice``: nothing to train) on every setting's
+    test episodes, where the task allows them; a skip reason where it does not. None is
+    started after ``hours`` (those are counted ``left``)."""
+    counts = {"run": 0, "cached": 0, "skipped": 0, "left": 0}
+    start = time.perf_counter()
+    for method in LADDER:
+        try:
+            get_method(method).check_task(table)
+        except UserError as exc:
+            for col in COLUMNS[table]:
+                write_skip(runs, table, method, col, f"not run: {exc}")
+            counts["skipped"] += len(_settings(table))
+            continue
+        for setting in _settings(table):
+            out = ladder_rows_path(runs, table, method, setting)
+            if out.exists():
+                counts["cached"] += 1
+                continue
+            if hours is not None and time.perf_counter() - start > 3600 * hours:
+                counts["left"] += 1
+                continue
+            say(f"ladder: {method} on {table} {setting}")
+            part = out.with_suffix(".part")
+            evaluate(EvalConfig(task=table, setting=setting, episodes=profile.test_episodes,
+                                method=method, test_set=objects.test_set,
+                                ycb_root=objects.ycb_root), None, part, progress)
+            os.replace(part, out)
+            counts["run"] += 1
+    return counts
+
+
 def _check_table(table: str, profile: Profile, methods: tuple[str, ...]) -> None:
     if table not in COLUMNS:
         raise UserError(f"table must be one of {', '.join(COLUMNS)}, got {table!r}")
@@ -313,6 +356,8 @@ def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...]
     todo = [c for c in cells if not all(rows_path(runs, c, s).exists() for s in settings)]
     counts = {"run": 0, "cached": sum(len(settings) for c in cells if c not in todo),
               "skipped": 0, "left": 0}
+    for key, n in run_ladder(table, profile, runs, objects, progress, say, hours).items():
+        counts[key] += n
     if not todo:
         return counts
     store = train_store(runs, table, profile, progress, scheduler)

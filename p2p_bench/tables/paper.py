@@ -12,8 +12,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 METHOD_ORDER = ("gt-state", "transporter", "pick2place")
+"""The paper's methods, the ones the harness trains, in the paper's order."""
+LADDER = ("oracle", "oracle-choice")
+"""The rungs above the methods (:mod:`p2p_bench.methods.oracle`): no training, no demo count;
+a row of theirs counts in every demo column of its setting."""
+REPORT_ORDER = (*LADDER, *METHOD_ORDER)
 METHOD_LABELS = {"gt-state": "GT-State MLP", "transporter": "TransporterNet-SE(3)",
-                 "pick2place": "Pick2Place"}
+                 "pick2place": "Pick2Place", "oracle": "Oracle (demonstrator)",
+                 "oracle-choice": "Oracle-choice (ground truth over Pick2Place's candidates)"}
 
 BLOCK_DEMOS = (1, 10, 100)
 BLOCK_SETTINGS = {"id": "ID", "ood": "OOD"}

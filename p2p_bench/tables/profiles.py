@@ -6,8 +6,10 @@ Three profiles (:data:`PROFILES`):
   episode per setting): each table in a few minutes on 2 cores, for CI. Its numbers mean
   nothing.
 * ``cpu``: the full protocol (1, 10 and 100 demos; ID and OOD tests; shelf trial and error
-  in both settings) at sizes a 2-core machine finishes cell by cell: 20 test episodes per
-  setting, one training seed. Run it in pieces with ``--hours``; finished cells are kept.
+  in both settings) at sizes a 2-core machine finishes cell by cell: 100 test episodes per
+  setting (the paper's and Ravens' count), one training seed, Pick2Place at most 3000 steps
+  (it stops on a held-out plateau). Run it in pieces with ``--hours``; finished cells are
+  kept.
 * ``paper``: the paper's counts as far as it states them (1/10/100 demos) with Ravens'
   evaluation size (100 test episodes per setting) and longer training; a GPU recommended.
 
@@ -81,7 +83,7 @@ PROFILES = {
                      pick2place_batch=1, gt_state_steps=20, transporter_steps=2,
                      transporter_augment=False, shelf_episodes=1, shelf_attempts=3,
                      shelf_online=1, shelf_updates=1),
-    "cpu": Profile("cpu"),
+    "cpu": Profile("cpu", test_episodes=100, pick2place_steps=3000),
     "paper": Profile("paper", test_episodes=100, pick2place_steps=4000,
                      gt_state_steps=20000, transporter_steps=20000, shelf_episodes=100,
                      shelf_online=400),

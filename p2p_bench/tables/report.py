@@ -2,7 +2,11 @@
 
 Input: every CSV of per-episode rows (:data:`p2p_bench.methods.evaluation.COLUMNS`) under
 ``RUNS/rows/``, and every ``*.skip.json`` there (a cell the harness could not compute, with
-its reason). Rows outside the paper's cells (``oracle``; 5 demos) are counted and left out.
+its reason). Rows outside the tables' cells (5 demos, a parallel-jaw setting) are counted and
+left out. Above the paper's three methods sit the ladder's rungs, ``oracle`` (the task's
+demonstrator) and ``oracle-choice`` (ground truth over Pick2Place's candidates): they train
+on nothing, so a row of theirs counts in every demo column of its setting, and they have no
+paper value.
 
 A cell is (table, method, column). Block insertion's column is the test setting and the
 number of demonstrations (``ID_10``); the shelf's is its setting (``fully_accessible``).
@@ -31,10 +35,11 @@ from p2p_bench.methods.evaluation import COLUMNS as ROW_COLUMNS
 from p2p_bench.methods.evaluation import wilson
 from p2p_bench.tables.paper import (
     COLUMNS,
+    LADDER,
     METHOD_LABELS,
-    METHOD_ORDER,
     PAPER,
     PAPER_TABLES,
+    REPORT_ORDER,
     TABLE_FILES,
     TABLES,
 )
@@ -73,25 +78,32 @@ class Cell:
         return round(100 * lo, 1), round(100 * hi, 1)
 
     @property
-    def paper_pct(self) -> float:
-        return float(PAPER[self.table][self.method][self.column])
+    def paper_pct(self) -> float | None:
+        """The paper's value; None for a rung of the ladder (the paper has none)."""
+        value = PAPER[self.table].get(self.method, {}).get(self.column)
+        return None if value is None else float(value)
 
 
-def column_of(row: dict[str, str]) -> str | None:
-    """The table column a result row belongs to (module docstring); None for a row outside
-    the paper's tables (another method, setting or number of demos)."""
+def columns_of(row: dict[str, str]) -> list[str]:
+    """The table columns a result row belongs to (module docstring): one for a method's
+    row, every demo column of its setting for a ladder row, none for a row outside the
+    tables (another method, setting or number of demos)."""
     table = PAPER_TABLES.get(row["table"])
-    if row["method"] not in METHOD_ORDER or table is None:
-        return None
-    n = int(row["n_demos"]) if row["n_demos"].isdigit() else -1
-    return table.column(row["setting"], n)
+    if table is None or row["method"] not in REPORT_ORDER:
+        return []
+    if row["method"] in LADDER:
+        found = [table.column(row["setting"], n) for n in (table.demos or (0,))]
+    else:
+        n = int(row["n_demos"]) if row["n_demos"].isdigit() else -1
+        found = [table.column(row["setting"], n)]
+    return [c for c in found if c is not None]
 
 
 def left_out(rows: list[dict[str, str]]) -> dict[str, int]:
     """Rows outside the paper's cells, counted by method, table, setting and demos."""
     out: dict[str, int] = {}
     for r in rows:
-        if column_of(r) is None:
+        if not columns_of(r):
             k = f"{r['method']} {r['table']} {r['setting']} ({r['n_demos'] or '-'} demos)"
             out[k] = out.get(k, 0) + 1
     return out
@@ -131,8 +143,8 @@ def _pooled(rows: list[dict[str, str]]) -> pd.DataFrame:
     """Rows of the paper's cells pooled per (table, method, column): successes, episodes,
     and the training seeds and demo counts they came from."""
     df = pd.DataFrame(rows, columns=list(ROW_COLUMNS), dtype=str)
-    df["column"] = [column_of(r) for r in rows]
-    df = df.dropna(subset=["column"]).astype({"success": int})
+    df["column"] = [columns_of(r) for r in rows]
+    df = df.explode("column").dropna(subset=["column"]).astype({"success": int})
     return df.groupby(["table", "method", "column"]).agg(
         successes=("success", "sum"), episodes=("success", "size"),
         train_seeds=("train_seed", lambda s: tuple(sorted(set(s)))),
@@ -144,7 +156,7 @@ def cells(rows: list[dict[str, str]], skips: dict[tuple[str, str, str], str]) ->
     pooled = _pooled(rows)
     out = []
     for table in TABLES:
-        for method in METHOD_ORDER:
+        for method in REPORT_ORDER:
             for column in COLUMNS[table]:
                 key = (table, method, column)
                 if key in pooled.index:
@@ -168,7 +180,8 @@ def long_row(c: Cell) -> dict[str, Any]:
             "ci_high_pct": _fmt(ci and ci[1]), "successes": c.successes,
             "episodes": c.episodes, "train_seeds": ";".join(c.train_seeds),
             "n_demos": ";".join(c.n_demos), "paper_pct": _fmt(c.paper_pct),
-            "diff_pct": "" if pct is None else _fmt(round(pct - c.paper_pct, 1)),
+            "diff_pct": ("" if pct is None or c.paper_pct is None
+                         else _fmt(round(pct - c.paper_pct, 1))),
             "note": c.note}
 
 
@@ -181,7 +194,7 @@ def write_tables(all_cells: list[Cell], out: Path) -> list[Path]:
     for table in TABLES:
         wide = (long[long["table"] == table]
                 .pivot(index="method", columns="column", values="success_pct")
-                .reindex(index=list(METHOD_ORDER), columns=list(COLUMNS[table])))
+                .reindex(index=list(REPORT_ORDER), columns=list(COLUMNS[table])))
         wide.index = pd.Index([METHOD_LABELS[m] for m in wide.index], name="method")
         wide.columns.name = None
         path = out / TABLE_FILES[table]
@@ -200,7 +213,7 @@ def markdown(all_cells: list[Cell]) -> str:
         lines = [f"**{TABLE_FILES[table]}**: success % [95% Wilson] (paper)", "",
                  "| method | " + " | ".join(cols) + " |",
                  "|---|" + "---|" * len(cols)]
-        for method in METHOD_ORDER:
+        for method in REPORT_ORDER:
             by_col = {c.column: c for c in all_cells if c.table == table and c.method == method}
             cells_md = []
             for col in cols:
@@ -208,17 +221,20 @@ def markdown(all_cells: list[Cell]) -> str:
                 if c.success_pct is None:
                     if c.note not in notes:
                         notes.append(c.note)
-                    cells_md.append(f"n/a[{notes.index(c.note) + 1}] ({c.paper_pct:.0f})")
+                    cells_md.append(f"n/a[{notes.index(c.note) + 1}]{_paper(c)}")
                 else:
                     lo, hi = c.interval_pct  # type: ignore[misc]
-                    cells_md.append(f"{c.success_pct:.1f} [{lo:.1f}-{hi:.1f}] "
-                                    f"({c.paper_pct:.0f})")
+                    cells_md.append(f"{c.success_pct:.1f} [{lo:.1f}-{hi:.1f}]{_paper(c)}")
             lines.append(f"| {METHOD_LABELS[method]} | " + " | ".join(cells_md) + " |")
         parts.append("\n".join(lines))
     text = "\n\n".join(parts)
     if notes:
         text += "\n\n" + "\n".join(f"[{i + 1}] {n}" for i, n in enumerate(notes))
     return text
+
+
+def _paper(c: Cell) -> str:
+    return "" if c.paper_pct is None else f" ({c.paper_pct:.0f})"
 
 
 def report(runs: Path, out: Path) -> tuple[list[Cell], list[Path], dict[str, int]]:

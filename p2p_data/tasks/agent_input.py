@@ -49,8 +49,8 @@ class Truth:
     body_kinds: tuple[str, ...]
     demonstration: Callable[[], Attempt | None] = lambda: None
     """The task's demonstrator's attempt on this episode, made when asked (None: the task
-    has none): :meth:`p2p_data.tasks.base.Task.demonstration` on a live scene, the stored
-    demonstration of a stored episode."""
+    has none): :meth:`p2p_data.tasks.base.Task.demonstration` on a live scene (while its
+    world is open), the stored demonstration of a stored episode."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -255,9 +255,9 @@ def oracle_attempt(scene: BlockScene) -> Attempt:
     scene.env.client.restoreState(scene.saved)
     T_block0 = scene.env.pose(scene.block)
     T_goal = scene.T_world_seated @ make_transform(translation=(0.0, 0.0, 0.001))
-    if scene.config.end_effector == "suction":
-        return suction_demo(T_block0, T_goal)
-    return _jaw_demo(scene, T_block0, T_goal)
+    demos = {"suction": lambda: suction_demo(T_block0, T_goal),
+             "parallel-jaw": lambda: _jaw_demo(scene, T_block0, T_goal)}
+    return demos[scene.config.end_effector]()
 
 
 def suction_demo(T_block0: np.ndarray, T_goal: np.ndarray) -> Attempt:

@@ -9,6 +9,12 @@ demonstrations, negatives that the argmax over (view, orientation, pixel) must r
   view, so these are exactly the orientations the view says do not fit);
 * ``neg_depths``: views along other directions for the same grasp, likewise wrong.
 
+Of each, some are near misses: rolls 10-20 degrees off (:data:`NEAR_ROLLS`) and views 5-12
+degrees off the demonstrated direction (:data:`NEAR_VIEW_DEG`, rendered for the sample),
+so that the model's best score sits at the right roll and direction to within what a steep
+slot allows, and the direction refinement (:mod:`p2p_models.pick2place.refinement`) climbs
+towards it.
+
 Losses (binary cross-entropy throughout, as the paper):
 
 * a demonstration: :func:`p2p_models.pick2place.affordance.pixel_loss` on its map (the labelled
@@ -28,6 +34,12 @@ the few demonstrations sample sparsely, is covered in full.
 :func:`train_affordance` draws samples uniformly from a buffer (a list that trial and error
 keeps appending to) from an explicit Generator and steps Adam; :func:`fit_affordance` does so
 until a held-out loss plateaus (:mod:`p2p_models.plateau`) and keeps the best weights.
+
+Hard negatives (:func:`mine_negatives`): a decision takes the argmax over about 200 views x
+72 picks x 19,200 pixels, so random negatives leave most of what competes untrained. Every
+``mine_every`` steps each demonstration's negatives are topped up with the episode's wrong
+views and picks that the model then scores highest; the held-out loss is computed the same
+way, against the model's current hardest competitors.
 """
 
 from __future__ import annotations
@@ -47,10 +59,17 @@ from p2p_models.pick2place.candidates import Candidates
 from p2p_models.pick2place.data_parallel import batch_loss, current_world, mean_over_ranks
 from p2p_models.pick2place.labels import PlaceLabel, orientation_error
 from p2p_models.plateau import Plateau, PlateauConfig
+from p2p_models.scene.views import ring_directions
 
 NEG_DEG = 25.0
 """Orientation error (degrees) beyond which another grasp or view is a negative."""
 ROLLS = (30.0, 60.0, 90.0, 120.0, 150.0, 180.0, 210.0, 240.0, 270.0, 300.0, 330.0)
+NEAR_ROLLS = (-20.0, -15.0, -10.0, 10.0, 15.0, 20.0)
+"""Near-miss rolls (degrees): a steep slot refuses the block turned 5 degrees, so the model
+must rank a roll 10 degrees off below the right one."""
+NEAR_VIEW_DEG = (5.0, 12.0)
+"""Near-miss views: directions this many degrees off the demonstrated one (the refinement
+needs the score to peak at the slot's normal)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,6 +87,34 @@ class MapSample:
     """(J, R, R, R), J >= 0"""
     neg_depths: torch.Tensor
     """(L, H, W), L >= 0"""
+    pool: NegativePool | None = None
+    """Where hard negatives are mined from (:func:`mine_negatives`); None: no mining."""
+    n_random_views: int = -1
+    """How many of ``neg_depths`` were drawn at random (the rest mined); -1: all."""
+    n_random_volumes: int = -1
+
+    def __post_init__(self) -> None:
+        if self.n_random_views < 0:
+            object.__setattr__(self, "n_random_views", len(self.neg_depths))
+        if self.n_random_volumes < 0:
+            object.__setattr__(self, "n_random_volumes", len(self.neg_volumes))
+
+
+@dataclass(frozen=True, eq=False)
+class NegativePool:
+    """A demonstration's candidate views and volumes that are wrong for its label: the
+    episode's coarse views whose direction is more than ``NEG_DEG`` off for the label's
+    pick, and the picks' volumes more than ``NEAR_ROLLS[3] / 2`` degrees off in the label's
+    view (tensors shared by the episode's samples)."""
+
+    depths: torch.Tensor
+    """(V, H, W) every coarse view of the episode"""
+    view_ok: torch.Tensor
+    """(V,) bool: the views that are negatives"""
+    volumes: torch.Tensor
+    """(K, R, R, R) every pick's volume"""
+    volume_ok: torch.Tensor
+    """(K,) bool: the volumes that are negatives"""
 
 
 @dataclass(frozen=True)
@@ -81,10 +128,13 @@ class AffordanceTrainConfig:
 
     roll_augment: bool = True
     """Turn each demonstration by a random angle about its view axis (module docstring)."""
+    mine_every: int = 100
+    """Steps between hard-negative mining passes (:func:`mine_negatives`); 0: never."""
 
     def __post_init__(self) -> None:
         require(self.steps >= 0 and self.batch >= 1, "steps must be >= 0 and batch >= 1")
         require(self.lr > 0, f"lr must be > 0, got {self.lr}")
+        require(self.mine_every >= 0, f"mine_every must be >= 0, got {self.mine_every}")
 
 
 def _depth(a: np.ndarray) -> torch.Tensor:
@@ -103,19 +153,61 @@ def _rolled(c: Candidates, T_pick: np.ndarray, degrees: np.ndarray) -> torch.Ten
 
 def demo_sample(c: Candidates, lab: PlaceLabel, T_goal_O: np.ndarray,
                 rng: np.random.Generator, n_volumes: int = 2, n_rolls: int = 6,
-                n_views: int = 1) -> MapSample:
-    """A demonstration's label with its negatives (module docstring), drawn from ``rng``."""
+                n_views: int = 3, n_near: int = 3) -> MapSample:
+    """A demonstration's label with its negatives (module docstring), drawn from ``rng``;
+    ``n_near`` of the rolls and of the views are near misses (:data:`NEAR_ROLLS`,
+    :data:`NEAR_VIEW_DEG`). Its pool holds the episode's wrong views and volumes for
+    :func:`mine_negatives`."""
     T_O0 = c.T_world_C @ c.tsdf.T_cam_O
     R0, Rg = T_O0[:3, :3], T_goal_O[:3, :3]
-    bad_g = [k for k, g in enumerate(c.grasps)
-             if orientation_error(lab.d, g.T_world_G[:3, :3], R0, Rg) > NEG_DEG]
-    bad_v = [j for j, d in enumerate(c.directions)
-             if orientation_error(d, lab.T_pick[:3, :3], R0, Rg) > NEG_DEG]
-    g_idx = rng.permutation(bad_g)[:n_volumes].astype(int)
-    v_idx = rng.permutation(bad_v)[:n_views].astype(int)
-    rolls = _rolled(c, lab.T_pick, rng.choice(ROLLS, size=n_rolls, replace=False))
+    g_err = np.array([orientation_error(lab.d, g.T_world_G[:3, :3], R0, Rg) for g in c.grasps])
+    v_err = np.array([orientation_error(d, lab.T_pick[:3, :3], R0, Rg) for d in c.directions])
+    g_idx = rng.permutation(np.flatnonzero(g_err > NEG_DEG))[:n_volumes].astype(int)
+    v_idx = rng.permutation(np.flatnonzero(v_err > NEG_DEG))[:n_views].astype(int)
+    angles = np.concatenate([rng.choice(ROLLS, size=n_rolls - n_near, replace=False),
+                             rng.choice(NEAR_ROLLS, size=n_near, replace=False)])
+    rolls = _rolled(c, lab.T_pick, angles)
+    near = [c.render(d)[1] for d in _near_directions(lab.d, n_near, rng)]
+    views = np.concatenate([c.depths[v_idx], np.asarray(near).reshape(-1, *lab.depth.shape)])
+    pool = NegativePool(_depth(c.depths), torch.from_numpy(v_err > NEG_DEG),
+                        c.grasp_volumes, torch.from_numpy(g_err > NEAR_ROLLS[3] / 2))
     return MapSample(_depth(lab.depth), lab.volume, lab.uv, 1.0, True,
-                     torch.cat([c.grasp_volumes[g_idx], rolls]), _depth(c.depths[v_idx]))
+                     torch.cat([c.grasp_volumes[g_idx], rolls]), _depth(views), pool)
+
+
+@torch.no_grad()
+def mine_negatives(model: AffordanceModel, samples: list[MapSample], k_views: int = 4,
+                   k_volumes: int = 4) -> None:
+    """Give every sample with a pool its ``k_views`` views and ``k_volumes`` volumes that
+    the model now scores highest among the pool's negatives, in place of those mined
+    before (the sample's first negatives, drawn at random, stay)."""
+    was = model.training
+    model.eval()
+    for i, s in enumerate(samples):
+        if s.pool is None:
+            continue
+        p = s.pool
+        views = p.depths[p.view_ok]
+        v_best = model.scores(views, s.volume[None])[:, 0].flatten(1).max(dim=1).values
+        vols = p.volumes[p.volume_ok]
+        g_best = model.scores(s.depth[None], vols)[0].flatten(1).max(dim=1).values
+        top_v = views[torch.topk(v_best, min(k_views, len(v_best))).indices]
+        top_g = vols[torch.topk(g_best, min(k_volumes, len(g_best))).indices]
+        base_v, base_g = s.neg_depths[: s.n_random_views], s.neg_volumes[: s.n_random_volumes]
+        samples[i] = replace(s, neg_depths=torch.cat([base_v, top_v]),
+                             neg_volumes=torch.cat([base_g, top_g]),
+                             n_random_views=len(base_v), n_random_volumes=len(base_g))
+    model.train(was)
+
+
+def _near_directions(d: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(n, 3) directions :data:`NEAR_VIEW_DEG` off ``d``, at random angles about it."""
+    out = []
+    for _ in range(n):
+        angle = rng.uniform(*NEAR_VIEW_DEG)
+        ring = ring_directions(d, angle, 12)
+        out.append(ring[int(rng.integers(len(ring)))])
+    return np.asarray(out).reshape(n, 3)
 
 
 def attempt_sample(lab: PlaceLabel) -> MapSample:
@@ -226,13 +318,30 @@ def train_affordance(model: AffordanceModel, buffer: Sequence[MapSample],
 
 
 @torch.no_grad()
-def heldout_loss(model: AffordanceModel, samples: Sequence[MapSample]) -> float:
-    """The mean :func:`sample_loss` over ``samples`` (no augmentation), in eval mode."""
+def heldout_loss(model: AffordanceModel, samples: Sequence[MapSample], mine: bool = True
+                 ) -> float:
+    """The mean :func:`sample_loss` over ``samples`` (no augmentation), in eval mode, with
+    negatives mined for the model as it is (``mine``): how far the right placement stands
+    above its hardest competitors, which is what the policy's argmax needs."""
     was = model.training
     model.eval()
-    loss = float(np.mean([sample_loss(model, s).item() for s in samples]))
+    held = list(samples)
+    if mine:
+        mine_negatives(model, held)
+    loss = float(np.mean([sample_loss(model, s).item() for s in held]))
     model.train(was)
     return loss
+
+
+def mining(model: AffordanceModel, samples: list[MapSample], every: int
+           ) -> Callable[[int], bool]:
+    """A ``stop`` hook for :func:`train_affordance` that mines ``samples``' negatives
+    (:func:`mine_negatives`) every ``every`` steps (never with 0) and never stops."""
+    def hook(taken: int) -> bool:
+        if every and taken % every == 0:
+            mine_negatives(model, samples)
+        return False
+    return hook
 
 
 def fit_affordance(model: AffordanceModel, train: Sequence[MapSample],
@@ -242,11 +351,15 @@ def fit_affordance(model: AffordanceModel, train: Sequence[MapSample],
                    ) -> tuple[list[float], Plateau]:
     """Train on ``train`` until the loss on ``held_out`` plateaus (:mod:`p2p_models.plateau`),
     at most ``plateau.max_steps`` steps, and restore the best weights; without held-out
-    samples, ``plateau.max_steps`` steps. The train losses and the plateau's record."""
+    samples, ``plateau.max_steps`` steps. Negatives are mined every ``cfg.mine_every``
+    steps. The train losses and the plateau's record."""
     watch = Plateau(plateau)
     steps = replace(cfg, steps=plateau.max_steps)
+    train = list(train)
+    mine = mining(model, train, cfg.mine_every)
 
     def stop(taken: int) -> bool:
+        mine(taken)
         return (bool(held_out) and watch.due(taken)
                 and watch.update(taken, heldout_loss(model, held_out), model))
 

@@ -121,22 +121,17 @@ def test_train_from_stored_shelf_attempts(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_block_insertion_ten_demos_reaches_its_stated_rate(tmp_path):
-    """10 ID demos, 1500 steps, 20 ID test seeds: the recipe of the cpu run's ID_10 cell,
-    which measured 1/20 (results/cpu/rows/block-insertion/pick2place/id-pick2place-n10-s0.csv)
-    with the decoder's leaky ReLU (3/20 before it, results/pick2place-block-id-10). Fails at
-    0/20. About 20 minutes on 2 cores."""
-    demos, ckpt, rows_csv = tmp_path / "demos", tmp_path / "p2p.pt", tmp_path / "rows.csv"
-    assert gen_main(["--task", "block-insertion", "--n", "10", "--setting", "id", "--out",
-                     str(demos), "--no-progress"]) == 0
-    assert bench_main(["train", "--task", "block-insertion", "--data", str(demos),
-                       "--episodes", "10", "--steps", "1500", "--out", str(ckpt),
-                       "--no-progress"]) == 0
-    assert bench_main(["evaluate", "--task", "block-insertion", "--setting", "id",
-                       "--episodes", "20", "--checkpoint", str(ckpt), "--out", str(rows_csv),
+@pytest.mark.parametrize("setting,least", [("id", 95), ("ood", 90)])
+def test_oracle_choice_reaches_its_stated_rate(setting, least, tmp_path):
+    """The ceiling of Pick2Place's action space on 100 test seeds (issue 21's bar: >= 95% ID,
+    >= 90% OOD); results/cpu/rows/block-insertion/oracle-choice/ holds 99/100 and 99/100.
+    About 4 minutes per setting on 2 cores."""
+    rows_csv = tmp_path / "rows.csv"
+    assert bench_main(["evaluate", "--method", "oracle-choice", "--task", "block-insertion",
+                       "--setting", setting, "--episodes", "100", "--out", str(rows_csv),
                        "--no-progress"]) == 0
     rows = list(csv.DictReader(rows_csv.open()))
-    assert sum(int(r["success"]) for r in rows) >= 1
+    assert sum(int(r["success"]) for r in rows) >= least
 
 
 def test_empty_attempt_slots_are_not_labels():

@@ -89,9 +89,14 @@ def test_block_smoke_run_writes_every_cell_and_report_fills_table1(block_runs, t
             assert int(r["episode_seed"]) == episode_seed(0, "block-insertion", "test", 0)
     assert bench_main(["report", "--runs", str(block_runs), "--out", str(tmp_path)]) == 0
     t1 = _csv(tmp_path / "table1_block_insertion.csv")
-    for row in t1[1:]:
+    for row in t1[1:3]:  # the ladder: no demos, so every demo column holds its rows
+        assert [x in ("0.0", "100.0") for x in row[1:]] == [True] * 6, row
+    for row in t1[3:]:
         assert row[1] in ("0.0", "100.0") and row[4] in ("0.0", "100.0")  # ID_1, OOD_1
         assert row[2:4] == ["", ""] and row[5:] == ["", ""]
+    oracle = list(csv.DictReader(open(block_runs / "rows" / "block-insertion" / "oracle"
+                                      / "id-oracle.csv")))
+    assert [r["success"] for r in oracle] == ["1"]  # the demonstrator
     long = list(csv.DictReader(open(tmp_path / "results_long.csv")))
     assert {r["note"] for r in long if r["table"] == "block-insertion"} == \
         {"", "not run: profile smoke trains on 1 demos only"}
@@ -106,20 +111,20 @@ def test_a_rerun_keeps_finished_stages_and_resumes_a_missing_one(block_runs, cap
     assert bench_main(["run", "--table", "block-insertion", "--profile", "smoke", "--runs",
                        str(block_runs), "--no-progress"]) == 0
     out = capsys.readouterr().out
-    assert "1 evaluations run, 5 kept from earlier runs" in out
+    assert "1 evaluations run, 9 kept from earlier runs" in out  # 4 of them the ladder's
     assert "evaluate transporter-n1-s0 on block-insertion ood" in out
     assert "train transporter-n1-s0" not in out  # its checkpoint is kept
     assert checkpoint_path(block_runs, cell).stat().st_mtime_ns == ckpt_time
     assert rows_path(block_runs, cell, "ood").exists()
     assert bench_main(["run", "--table", "block-insertion", "--profile", "smoke", "--runs",
                        str(block_runs), "--no-progress"]) == 0
-    assert "0 evaluations run, 6 kept" in capsys.readouterr().out
+    assert "0 evaluations run, 10 kept" in capsys.readouterr().out
 
 
 def test_an_hours_budget_leaves_stages_for_a_later_run(tmp_path):
     c = run_table("block-insertion", PROFILES["smoke"], tmp_path, methods=("gt-state",),
                   hours=1e-9, progress=False)
-    assert c == {"run": 0, "cached": 0, "skipped": 0, "left": 2}
+    assert c == {"run": 0, "cached": 0, "skipped": 0, "left": 2 + 4}  # + the ladder's
     assert not list((tmp_path / "rows").rglob("*.csv"))
 
 
@@ -129,12 +134,17 @@ def test_shelf_smoke_run_and_report_fills_table2(tmp_path, capsys):
                        "--no-progress"]) == 0
     assert bench_main(["report", "--runs", str(runs)]) == 0
     t2 = _csv(runs / "table2_shelf.csv")
-    assert [r[0] for r in t2[1:]] == ["GT-State MLP", "TransporterNet-SE(3)", "Pick2Place"]
-    assert t2[3][1] in ("0.0", "100.0") and t2[3][2] in ("0.0", "100.0")  # Pick2Place ran
+    assert [r[0] for r in t2[1:]] == [
+        "Oracle (demonstrator)", "Oracle-choice (ground truth over Pick2Place's candidates)",
+        "GT-State MLP", "TransporterNet-SE(3)", "Pick2Place"]
+    assert t2[5][1] in ("0.0", "100.0") and t2[5][2] in ("0.0", "100.0")  # Pick2Place ran
     long = {(r["method"], r["column"]): r
             for r in csv.DictReader(open(runs / "results_long.csv")) if r["table"] == "shelf"}
     for (method, _), r in long.items():
         # a baseline's cell is computed, or says that its training had nothing to learn from
+        if method in ("oracle", "oracle-choice"):  # no shelf planner yet (issue 22)
+            assert r["episodes"] == "0" and r["note"].startswith("not run: "), r
+            continue
         assert r["episodes"] == "1" or (method != "pick2place" and r["note"].startswith(
             "training failed: no successful attempt to learn from")), r
     for cell in plan("shelf", PROFILES["smoke"], METHOD_ORDER, (0,)):
@@ -176,7 +186,7 @@ def test_a_table_on_a_dask_cluster_gives_the_local_run_s_rows(block_runs, tmp_pa
                            "--runs", str(runs), "--scheduler", cluster.scheduler_address,
                            "--no-progress"]) == 0
         out = capsys.readouterr().out
-        assert "6 evaluations run, 0 kept" in out and "[3/3]" in out
+        assert "10 evaluations run, 0 kept" in out and "[3/3]" in out
         assert _rows_without_timing(runs) == _rows_without_timing(block_runs)
         for cell in plan("block-insertion", PROFILES["smoke"], METHOD_ORDER, (0,)):
             assert loss_log_path(checkpoint_path(runs, cell)).exists()
@@ -184,7 +194,7 @@ def test_a_table_on_a_dask_cluster_gives_the_local_run_s_rows(block_runs, tmp_pa
         assert bench_main(["run", "--table", "block-insertion", "--profile", "smoke",
                            "--runs", str(runs), "--scheduler", cluster.scheduler_address,
                            "--no-progress"]) == 0
-        assert "0 evaluations run, 6 kept" in capsys.readouterr().out
+        assert "0 evaluations run, 10 kept" in capsys.readouterr().out
 
 
 def test_hours_are_refused_on_a_cluster(tmp_path, capsys):

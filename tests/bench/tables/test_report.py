@@ -61,6 +61,9 @@ EXPECTED = {
     (S, "pick2place", "limited_workspace"): ("0.0", "0.0", "79.3", 0, 1, "0", "78.0",
                                              "-78.0"),
 }
+# the ladder's rows count in every demo column of their setting, with no paper value
+EXPECTED.update({(B, "oracle", col): ("10.0", "2.8", "30.1", 2, 20, "", "", "")
+                 for col in ("ID_1", "ID_10", "ID_100")})
 
 
 def test_every_cell_interval_and_paper_value(runs, tmp_path):
@@ -68,10 +71,11 @@ def test_every_cell_interval_and_paper_value(runs, tmp_path):
     assert [f.name for f in files] == ["table1_block_insertion.csv", "table2_shelf.csv",
                                        "results_long.csv"]
     long = list(csv.DictReader(open(tmp_path / "out" / "results_long.csv")))
-    assert tuple(long[0]) == LONG_COLUMNS and len(long) == 3 * 6 + 3 * 2
+    assert tuple(long[0]) == LONG_COLUMNS and len(long) == 5 * 6 + 5 * 2
     for row in long:
         key = (row["table"], row["method"], row["column"])
-        assert row["paper_pct"] == f"{PAPER[key[0]][key[1]][key[2]]:.1f}"
+        paper = PAPER[key[0]].get(key[1], {}).get(key[2])
+        assert row["paper_pct"] == ("" if paper is None else f"{paper:.1f}")
         if key in EXPECTED:
             got = tuple(row[k] for k in ("success_pct", "ci_low_pct", "ci_high_pct"))
             got += (int(row["successes"]), int(row["episodes"]), row["train_seeds"],
@@ -85,19 +89,23 @@ def test_every_cell_interval_and_paper_value(runs, tmp_path):
                     if key == (S, "gt-state", "fully_accessible")
                     else "no result rows for this cell in the runs folder")
             assert row["note"] == want, key
-    assert left_out == {"oracle block-insertion id (- demos)": 20,
-                        "transporter block-insertion id (5 demos)": 5}
+    assert left_out == {"transporter block-insertion id (5 demos)": 5}
 
 
 def test_tables_are_in_the_papers_layout(runs, tmp_path):
     report(runs, tmp_path / "out")
     t1 = list(csv.reader(open(tmp_path / "out" / "table1_block_insertion.csv")))
     assert t1 == [["method", "ID_1", "ID_10", "ID_100", "OOD_1", "OOD_10", "OOD_100"],
+                  ["Oracle (demonstrator)", "10.0", "10.0", "10.0", "", "", ""],
+                  ["Oracle-choice (ground truth over Pick2Place's candidates)", "", "", "",
+                   "", "", ""],
                   ["GT-State MLP", "", "", "100.0", "", "", ""],
                   ["TransporterNet-SE(3)", "50.0", "", "", "", "", ""],
                   ["Pick2Place", "", "15.0", "", "", "0.0", ""]]
     t2 = list(csv.reader(open(tmp_path / "out" / "table2_shelf.csv")))
     assert t2 == [["method", "fully_accessible", "limited_workspace"],
+                  ["Oracle (demonstrator)", "", ""],
+                  ["Oracle-choice (ground truth over Pick2Place's candidates)", "", ""],
                   ["GT-State MLP", "", ""],
                   ["TransporterNet-SE(3)", "100.0", ""],
                   ["Pick2Place", "", "0.0"]]
@@ -109,7 +117,8 @@ def test_report_command_prints_markdown_with_reasons(runs, tmp_path, capsys):
     assert "| Pick2Place | n/a[1] (1) | 15.0 [5.2-36.0] (85) |" in out
     assert "[1] no result rows for this cell in the runs folder" in out
     assert "[2] training failed: no successful attempt to learn from" in out
-    assert "oracle block-insertion id (- demos): 20" in out
+    assert "| Oracle (demonstrator) | 10.0 [2.8-30.1] | 10.0 [2.8-30.1] |" in out
+    assert "transporter block-insertion id (5 demos): 5" in out
     assert (tmp_path / "o" / "table2_shelf.csv").exists()
 
 
@@ -134,12 +143,14 @@ def test_bad_runs_folders_are_one_line_errors(tmp_path, capsys, make, match):
 
 
 def test_the_committed_tables_are_what_the_committed_rows_give(tmp_path):
-    """results/cpu's CSVs are regenerated, byte for byte, by ``p2p-bench report`` from the
-    rows committed beside them (so a table cell never drifts from its rows)."""
+    """results/cpu's (and the superseded parallel-jaw run's) CSVs are regenerated, byte for
+    byte, by ``p2p-bench report`` from the rows committed beside them (so a table cell never
+    drifts from its rows)."""
     from pathlib import Path
 
-    runs = Path(__file__).resolve().parents[3] / "results" / "cpu"
-    cells, files, _ = report(runs, tmp_path)
-    assert len(cells) == 24
-    for f in files:
-        assert f.read_bytes() == (runs / f.name).read_bytes(), f.name
+    for name in ("cpu", "cpu-parallel-jaw"):
+        runs = Path(__file__).resolve().parents[3] / "results" / name
+        cells, files, _ = report(runs, tmp_path / name)
+        assert len(cells) == 40
+        for f in files:
+            assert f.read_bytes() == (runs / f.name).read_bytes(), (name, f.name)

@@ -21,6 +21,7 @@ def test_store_and_live_scene_give_the_same_agent_input(block_store):
     task_cfg = cfg.task_config()
     with SimEnv(task_cfg.sim) as env:
         live = from_scene(build_scene(env, task_cfg, seed), "block-insertion")
+        demo_live = live.truth.demonstration()  # a live scene's, while its world is open
     assert stored.seed == live.seed == seed
     assert np.array_equal(stored.captures.rgb, live.captures.rgb)
     assert np.abs(stored.captures.depth - live.captures.depth).max() <= DEPTH_STEP_M / 2 + 1e-7
@@ -38,3 +39,8 @@ def test_store_and_live_scene_give_the_same_agent_input(block_store):
     assert stored.support_z == live.support_z == 0.0
     assert np.allclose(stored.view_target, BLOCK_VIEW_TARGET)
     assert np.allclose(live.view_target, BLOCK_VIEW_TARGET)
+    assert stored.end_effector == live.end_effector == "suction"  # block insertion's default
+    # the ground truth's demonstration: stored with the episode, made live from the scene
+    demo_stored = stored.truth.demonstration()
+    assert np.allclose(demo_stored.T_pick, demo_live.T_pick, atol=1e-6)
+    assert np.allclose(demo_stored.T_place, demo_live.T_place, atol=1e-6)

@@ -103,3 +103,31 @@ def test_seeds_differ_between_episodes():
     with SimEnv() as env:
         T1 = _scene(env, "id", 1).T_world_fixture
     assert not np.allclose(T0, T1)
+
+
+@pytest.mark.parametrize("setting,distribution,kind", [
+    ("id", "id", "suction"), ("ood", "ood", "suction"),
+    ("id-parallel-jaw", "id", "parallel-jaw"), ("ood-parallel-jaw", "ood", "parallel-jaw")])
+def test_settings_choose_the_end_effector_and_the_demonstrator_uses_it(setting, distribution,
+                                                                      kind):
+    from p2p_data.generation.config import GenConfig
+    from p2p_data.sim import END_EFFECTORS
+
+    cfg = GenConfig(task="block-insertion", n=1, split="test", setting=setting).task_config()
+    assert (cfg.distribution, cfg.end_effector) == (distribution, kind)
+    with SimEnv() as env:
+        scene = build_block_scene(env, cfg, episode_seed(0, "block-insertion", "test", 0))
+        assert type(scene.gripper) is END_EFFECTORS[kind]
+        attempt = oracle_attempt(scene)
+        if kind == "suction":  # the cup on the top face, its axis straight down, camera up
+            assert attempt.T_pick[2, 2] == pytest.approx(-1.0)
+            assert attempt.T_place[:3, 0] @ [0, 0, 1] >= 0
+        assert run_attempt(scene, attempt).reason == "success"
+
+
+def test_an_unknown_setting_is_one_clear_error():
+    from p2p_data.config import ConfigError
+    from p2p_data.generation.config import GenConfig
+
+    with pytest.raises(ConfigError, match="setting 'id-magnet' is not one of block-insertion"):
+        GenConfig(task="block-insertion", setting="id-magnet")

@@ -79,3 +79,51 @@ def test_the_same_generator_gives_the_same_run():
 def test_an_empty_buffer_is_a_clear_error():
     with pytest.raises(ValueError, match="no training samples"):
         train_affordance(_model(), [], AffordanceTrainConfig(steps=1), np.random.default_rng(0))
+
+
+def _pooled(pit_uv, vol_seed):
+    """A demo whose pool holds three wrong views (pits elsewhere) and three wrong volumes."""
+    from p2p_models.pick2place.training import NegativePool
+
+    s = _demo(pit_uv, vol_seed)
+    views = torch.stack([_scene(uv) for uv in ((2, 2), (30, 20), (15, 3))])
+    vols = torch.stack([_volume(k) for k in (11, 12, 13)])
+    pool = NegativePool(views, torch.tensor([True, True, False]), vols,
+                        torch.tensor([False, True, True]))
+    return MapSample(s.depth, s.volume, s.uv, 1.0, True, s.neg_volumes, s.neg_depths, pool)
+
+
+def test_mining_adds_the_pool_s_highest_scoring_negatives_only():
+    from p2p_models.pick2place.training import mine_negatives
+
+    model, samples = _model(), [_pooled((8, 10), 1)]
+    mine_negatives(model, samples, k_views=1, k_volumes=1)
+    s = samples[0]
+    assert (len(s.neg_depths), len(s.neg_volumes)) == (1 + 1, 2 + 1)  # the drawn ones stay
+    with torch.no_grad():
+        v = model.scores(s.pool.depths[:2], s.volume[None])[:, 0].flatten(1).max(1).values
+        g = model.scores(s.depth[None], s.pool.volumes[1:])[0].flatten(1).max(1).values
+    assert torch.equal(s.neg_depths[1], s.pool.depths[int(v.argmax())])  # of views 0, 1
+    assert torch.equal(s.neg_volumes[2], s.pool.volumes[1 + int(g.argmax())])  # of 1, 2
+    mine_negatives(model, samples, k_views=1, k_volumes=1)  # again: replaced, not piled up
+    assert (len(samples[0].neg_depths), len(samples[0].neg_volumes)) == (2, 3)
+
+
+def test_fitting_stops_on_the_held_out_plateau_and_keeps_the_best_weights():
+    from p2p_models.pick2place.training import fit_affordance, heldout_loss
+    from p2p_models.plateau import PlateauConfig
+
+    train, held = [_pooled((8, 10), 1), _pooled((25, 18), 1)], [_pooled((14, 6), 1)]
+    model = _model()
+    losses, watch = fit_affordance(
+        model, train, held, AffordanceTrainConfig(batch=2, roll_augment=False, mine_every=20),
+        PlateauConfig(max_steps=400, eval_every=20, patience=3, smooth=1),
+        np.random.default_rng(0))
+    steps = [s for s, _ in watch.curve]
+    assert steps[0] == 0 and steps[-1] == len(losses) and len(losses) <= 400
+    best = min(watch.curve, key=lambda t: t[1])
+    assert watch.best_step == best[0]
+    # the restored weights are the best evaluation's: their held-out loss is its loss
+    assert heldout_loss(model, held) == pytest.approx(best[1], rel=1e-4)
+    if len(losses) < 400:
+        assert watch.summary(len(losses))["stopped"] == "plateau"
