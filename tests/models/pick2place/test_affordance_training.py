@@ -127,3 +127,26 @@ def test_fitting_stops_on_the_held_out_plateau_and_keeps_the_best_weights():
     assert heldout_loss(model, held) == pytest.approx(best[1], rel=1e-4)
     if len(losses) < 400:
         assert watch.summary(len(losses))["stopped"] == "plateau"
+
+
+def test_roll_augmentation_turns_image_and_volume_the_same_way():
+    """A view turned about its axis is the same scene: the depth image and the object's
+    volume (in the view's axes: x along u, y along v) must turn alike."""
+    from p2p_models.object.tsdf import rotate_tsdf
+    from p2p_models.pick2place.training import _rz, roll_images, rolled_sample
+
+    r, c = 16, 7.5
+    vol = torch.ones(r, r, r)
+    vol[7, 7, 12] = -1.0  # a blob 4.5 voxels along +x (index order z, y, x)
+    turned = rotate_tsdf(vol, torch.from_numpy(_rz(90.0)).float()[None])[0]
+    _, y, x = np.unravel_index(int(turned.argmin()), turned.shape)
+    assert (round(x - c), round(y - c)) == (0, 4)  # +x went to +y
+    img = torch.zeros(1, 15, 15)
+    img[0, 7, 12] = 1.0  # 5 px along +u
+    v, u = np.unravel_index(int(roll_images(img, 90.0)[0].argmax()), (15, 15))
+    assert (u - 7, v - 7) == (0, 5)  # +u went to +v
+    s = _demo((8, 10), 1)
+    turned_s = rolled_sample(s, 90.0)
+    h, w = s.depth.shape
+    du, dv = s.uv[0] - (w - 1) / 2, s.uv[1] - (h - 1) / 2
+    assert turned_s.uv == (int(np.rint((w - 1) / 2 - dv)), int(np.rint((h - 1) / 2 + du)))
