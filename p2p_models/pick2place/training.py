@@ -330,7 +330,8 @@ def heldout_loss(model: AffordanceModel, samples: Sequence[MapSample], mine: boo
         mine_negatives(model, held)
     loss = float(np.mean([sample_loss(model, s).item() for s in held]))
     model.train(was)
-    return loss
+    # every rank must take the same plateau and refit decisions (or their collectives part)
+    return mean_over_ranks(loss, current_world())
 
 
 def mining(model: AffordanceModel, samples: list[MapSample], every: int
