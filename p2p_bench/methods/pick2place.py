@@ -94,6 +94,9 @@ class TrainRunConfig:
     """After the plateau, train afresh on every episode for the best step count."""
     max_labels: int = 2
     max_error_deg: float = 4.0
+    normals: bool = True
+    """The view encoder also sees surface normals
+    (:attr:`p2p_models.pick2place.affordance.AffordanceConfig.focal_px`)."""
     online_episodes: int = 0
     online_setting: str = "full"
     epsilon: float = 0.3
@@ -112,6 +115,13 @@ class TrainRunConfig:
 
     def candidates(self) -> CandidateConfig:
         return CandidateConfig.for_task(self.task)
+
+    def model_config(self) -> AffordanceConfig:
+        """``model`` with the task's object volume resolution and, with ``normals``, the
+        focal length (px) of the task's default captures, which the views share."""
+        focal = get_task(self.task).capture().intrinsics.fy if self.normals else 0.0
+        return replace(self.model, tsdf_resolution=self.candidates().tsdf.resolution,
+                       focal_px=focal)
 
 
 @dataclass
@@ -233,7 +243,7 @@ def _fit(episodes: list[list[MapSample]], cfg: TrainRunConfig, progress: bool
     """The model fitted to the stored episodes (held-out plateau, then the refit): the
     model, the fit's losses, its plateau record and the refit's losses (None: no refit)."""
     train, held = split_heldout(episodes, cfg.holdout)
-    model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model))
+    model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config()))
     rng = np.random.default_rng([cfg.seed, 0x7472616E])
     bar = StepBar(cfg.plateau.max_steps, "training", progress)
     losses, watch = fit_affordance(model, train, held, cfg.optim, cfg.plateau, rng, bar)
@@ -241,7 +251,7 @@ def _fit(episodes: list[list[MapSample]], cfg: TrainRunConfig, progress: bool
     if not (cfg.refit and held and watch.best_step > 0):
         return model, losses, watch, None
     every = [s for ep in episodes for s in ep]
-    model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model))
+    model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config()))
     bar = StepBar(watch.best_step, "refit on all", progress)
     refit = train_affordance(model, every, replace(cfg.optim, steps=watch.best_step),
                              np.random.default_rng([cfg.seed, 0x72656669]), bar,
@@ -265,7 +275,8 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
     if episodes:
         model, losses, watch, refit = _fit(episodes, cfg, progress)
     else:
-        model, losses, refit = seeded(cfg.seed, lambda: AffordanceModel(cfg.model)), [], None
+        model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config()))
+        losses, refit = [], None
         watch = Plateau(cfg.plateau)
     buffer = [s for ep in episodes for s in ep]
     rng = np.random.default_rng([cfg.seed, 0x6F6E6C6E])

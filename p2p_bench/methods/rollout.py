@@ -159,6 +159,19 @@ def _choice(p: Placement | None, c: Candidates, explored: bool = False) -> Choic
     return Choice(Attempt(p.T_pick, p.a_insert, p.T_place), explored, p, c)
 
 
+def check_model_fits(model: AffordanceModel, c: Candidates) -> None:
+    """A one-line error where the model was trained for other object volumes or views."""
+    r, cfg = c.tsdf.values.shape[0], model.cfg
+    if cfg.tsdf_resolution != r:
+        raise UserError(f"the checkpoint's model takes {cfg.tsdf_resolution}^3 object "
+                        f"volumes; this task's candidates are {r}^3: retrain it with "
+                        f"p2p-bench train")
+    if cfg.focal_px and abs(cfg.focal_px - c.intrinsics.fy) > 1e-3:
+        raise UserError(f"the checkpoint's model was trained on views of focal length "
+                        f"{cfg.focal_px:.2f} px; these captures give {c.intrinsics.fy:.2f} px: "
+                        f"capture at the task's default resolution or retrain")
+
+
 def model_decider(model: AffordanceModel, cand_cfg: CandidateConfig, epsilon: float = 0.0,
                   shell_predictor: ShellPredictor | None = None) -> Decider:
     """The Pick2Place policy: the episode's candidates, then :func:`decide`."""
@@ -167,6 +180,7 @@ def model_decider(model: AffordanceModel, cand_cfg: CandidateConfig, epsilon: fl
             c = make_candidates(inp, cand_cfg, rng, shell_predictor)
         except ObjectTooLarge:
             return Choice(None, reason=OBJECT_TOO_LARGE)
+        check_model_fits(model, c)
         p, explored, c = decide(model, c, ws, rng, epsilon, refine_cfg=cand_cfg.refine)
         return _choice(p, c, explored)
     return choose

@@ -101,6 +101,11 @@ class Task(ABC):
     """How far (m) an agent may plan its insertion past the contact it expects: a task whose
     insertion is a guarded move (it stops on contact, block insertion) lets the move find
     the floor its reconstruction cannot see; 0 where any contact fails (the shelf)."""
+    object_volume: tuple[int, float] = (32, 0.008)
+    """An agent's object volume: voxels a side and the voxel edge (m), as fine as the task's
+    clearances ask (block insertion's 3 mm slot: 4 mm voxels) and as wide as its largest
+    object. Placement views are rendered so that a pixel spans one voxel at their target:
+    the object's kernel and the scene then share one scale."""
     test_sets: tuple[str, ...] = ()
     """Object sets the task's test episodes can draw from (the first is the default);
     empty for a task with fixed objects."""

@@ -324,6 +324,7 @@ class BlockInsertion(Task):
     directions = DirectionCone((0.0, 0.0, -1.0), 88.0, 128, refine_rounds=4)
     top_down = TopDownBounds((0.25, 0.75), (-0.5, 0.5), (0.0, 0.3), 0.003125)
     press = 0.03
+    object_volume = (48, 0.004)
     target_label = "fixture"
     support_z = 0.0
 

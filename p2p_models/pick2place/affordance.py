@@ -3,14 +3,18 @@
 As the paper's implementation details, with sizes chosen so that scoring 16 views x 72
 object orientations stays cheap on a CPU:
 
-* **View encoder** ``p``: 5 convolutions (kernel 3, ReLU) over the H x W x 1 perspective depth
-  (depth relative to its median over valid pixels, in 0.1 m units, plus a validity channel);
-  the 2nd and 4th have stride 2, so scene features are (C, H/4, W/4).
+* **View encoder** ``p``: 5 convolutions (kernel 3, ReLU) over the H x W perspective depth
+  (depth relative to its median over valid pixels, in 0.1 m units, a validity channel and,
+  with ``focal_px``, the x and y of each pixel's surface normal in the view's axes: a
+  surface square to the insertion direction reads (0, 0), a 5 degree tilt 0.09, where the
+  depth itself changes by 0.3 mm a pixel); the 2nd and 4th have stride 2, so scene features
+  are (C, H/4, W/4).
 * **Object encoder** ``q``: 4 3D convolutions over the (rotated) R^3 TSDF that reduce its
   depth axis (the view's z, :mod:`p2p_models.object.tsdf` index order) to 1 (strides 2, 2, 2 along
   depth, then a convolution spanning the remaining depth), then 4 2D convolutions, the 2nd
   and 4th with stride 2, producing ``M * C`` channels on a (R/4) x (R/4) grid: M kernels of C
-  channels.
+  channels. Both encoders downsample by 4, so the kernel has the scene's scale where a
+  voxel spans a pixel (:mod:`p2p_models.pick2place.candidates`, step 4).
 * **Cross-correlation**: the scene features correlated with each orientation's M kernels
   (``conv2d``, "same" padding), giving M channels per (view, orientation) pair.
 * **Decoder**: 2 convolutions to one channel, upsampled bilinearly x4 to H x W: the logits
@@ -47,10 +51,20 @@ class AffordanceConfig:
     tsdf_resolution: int = 32
     depth_unit: float = 0.1
     """Metres per input unit of the view's relative depth."""
+    focal_px: float = 0.0
+    """The views' focal length (px; square pixels, principal point centred). Non-zero: the
+    view encoder also sees each pixel's surface normal (:func:`view_normals`); 0: depth
+    only (checkpoints made before normals)."""
 
     def __post_init__(self) -> None:
         require(self.tsdf_resolution % 8 == 0, "tsdf_resolution must be a multiple of 8")
         require(self.view_channels >= 1 and self.kernels >= 1, "channels must be >= 1")
+        require(self.focal_px >= 0, f"focal_px must be >= 0, got {self.focal_px}")
+
+    @property
+    def view_input_channels(self) -> int:
+        """Input channels of the view encoder (:func:`view_inputs`)."""
+        return 4 if self.focal_px else 2
 
 
 def _conv(c_in: int, c_out: int, stride: int = 1) -> nn.Sequential:
@@ -63,8 +77,8 @@ class ViewEncoder(nn.Module):
     def __init__(self, cfg: AffordanceConfig) -> None:
         super().__init__()
         c = cfg.view_channels
-        self.net = nn.Sequential(_conv(2, c), _conv(c, c, 2), _conv(c, c), _conv(c, c, 2),
-                                 nn.Conv2d(c, c, 3, padding=1))
+        self.net = nn.Sequential(_conv(cfg.view_input_channels, c), _conv(c, c, 2),
+                                 _conv(c, c), _conv(c, c, 2), nn.Conv2d(c, c, 3, padding=1))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x)
@@ -93,12 +107,41 @@ class ObjectEncoder(nn.Module):
         return k.view(o, self.cfg.kernels, self.cfg.view_channels, h, w)
 
 
-def view_inputs(depth: torch.Tensor, unit: float) -> torch.Tensor:
-    """(V, H, W) metric depth (0 = none) -> (V, 2, H, W): validity and relative depth."""
+NORMAL_STEP = 2
+"""Pixels either side of a pixel that its normal's central differences span."""
+
+
+def view_normals(depth: torch.Tensor, focal_px: float, step: int = NORMAL_STEP
+                 ) -> torch.Tensor:
+    """(V, H, W) metric depth (0 = none) -> (V, 2, H, W): the x and y components, in the
+    view's axes (x along u, y along v, z along the view), of the unit surface normal facing
+    the camera, from central differences of the back-projected points ``step`` pixels either
+    side; 0 where a neighbour sees nothing. A surface square to the view has (0, 0)."""
+    h, w = depth.shape[-2:]
+    ys = (torch.arange(h, dtype=depth.dtype) - (h - 1) / 2) / focal_px
+    xs = (torch.arange(w, dtype=depth.dtype) - (w - 1) / 2) / focal_px
+    pts = torch.stack([xs[None, None, :] * depth, ys[None, :, None] * depth, depth], dim=1)
+    pad = nn.functional.pad(pts, (step, step, step, step), mode="replicate")
+    du = pad[..., step:-step, 2 * step:] - pad[..., step:-step, :-2 * step]
+    dv = pad[..., 2 * step:, step:-step] - pad[..., :-2 * step, step:-step]
+    n = torch.cross(du, dv, dim=1)
+    n = n * -torch.sign(n[:, 2:3] + 1e-12)  # facing the camera: z < 0
+    n = n / n.norm(dim=1, keepdim=True).clamp_min(1e-12)
+    valid = (depth > 0).float()
+    vpad = nn.functional.pad(valid[:, None], (step, step, step, step))
+    ok = (vpad[..., step:-step, 2 * step:] * vpad[..., step:-step, :-2 * step]
+          * vpad[..., 2 * step:, step:-step] * vpad[..., :-2 * step, step:-step] * valid[:, None])
+    return n[:, :2] * ok
+
+
+def view_inputs(depth: torch.Tensor, unit: float, focal_px: float = 0.0) -> torch.Tensor:
+    """(V, H, W) metric depth (0 = none) -> (V, C, H, W): validity and relative depth, and
+    with ``focal_px`` the normal's x and y (:func:`view_normals`): C = 2 or 4."""
     valid = (depth > 0).float()
     med = torch.stack([d[d > 0].median() if (d > 0).any() else d.new_zeros(()) for d in depth])
     rel = (depth - med[:, None, None]) / unit * valid
-    return torch.stack([valid, rel], dim=1)
+    x = torch.stack([valid, rel], dim=1)
+    return torch.cat([x, view_normals(depth, focal_px)], dim=1) if focal_px else x
 
 
 class AffordanceModel(nn.Module):
@@ -123,17 +166,39 @@ class AffordanceModel(nn.Module):
         return out.reshape(feats.shape[0], o, m, *out.shape[-2:]) / (c * kh * kw) ** 0.5
 
     def scores(self, depth: torch.Tensor, tsdfs: torch.Tensor | None = None,
-               kernels: torch.Tensor | None = None) -> torch.Tensor:
+               kernels: torch.Tensor | None = None, upsample: bool = True) -> torch.Tensor:
         """Logits (V, O, H, W) for V views (V, H, W) (m) and O rotated TSDFs (O, R, R, R),
-        or their ``kernels`` (``self.object(tsdfs)``) when already encoded."""
+        or their ``kernels`` (``self.object(tsdfs)``) when already encoded; without
+        ``upsample``, the decoder's (V, O, H/4, W/4) before the bilinear upsampling (whose
+        values lie between them: the same maxima, 16 times cheaper to search)."""
         v, h, w = depth.shape
-        feats = self.view(view_inputs(depth, self.cfg.depth_unit))
+        feats = self.view(view_inputs(depth, self.cfg.depth_unit, self.cfg.focal_px))
         corr = self.correlate(feats, kernels if kernels is not None else self.object(tsdfs))
         o, m = corr.shape[1], corr.shape[2]
         logits = self.decoder(corr.reshape(v * o, m, *corr.shape[-2:]))
+        if not upsample:
+            return logits.view(v, o, *logits.shape[-2:])
         up = nn.functional.interpolate(logits, size=(h, w), mode="bilinear",
                                        align_corners=False)
         return up.view(v, o, h, w)
+
+    def pair_scores(self, depth: torch.Tensor, tsdfs: torch.Tensor) -> torch.Tensor:
+        """Logits (P, H, W) of P (view, TSDF) pairs: view ``depth[i]`` (P, H, W) (m) with
+        ``tsdfs[i]`` (P, R, R, R) alone, not every view with every TSDF."""
+        p, h, w = depth.shape
+        if p == 0:
+            return depth.new_zeros((0, h, w))
+        feats = self.view(view_inputs(depth, self.cfg.depth_unit, self.cfg.focal_px))
+        kernels = self.object(tsdfs)
+        _, m, c, kh, kw = kernels.shape
+        fh, fw = feats.shape[-2:]
+        corr = nn.functional.conv2d(feats.reshape(1, p * c, fh, fw),
+                                    kernels.reshape(p * m, c, kh, kw),
+                                    padding=(kh // 2, kw // 2), groups=p)
+        corr = corr[..., :fh, :fw].reshape(p, m, fh, fw) / (c * kh * kw) ** 0.5
+        up = nn.functional.interpolate(self.decoder(corr), size=(h, w), mode="bilinear",
+                                       align_corners=False)
+        return up[:, 0]
 
 
 def pixel_loss(logits: torch.Tensor, v: int, o: int, uv: tuple[int, int]) -> torch.Tensor:

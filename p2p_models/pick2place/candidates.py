@@ -21,7 +21,12 @@ From an :class:`p2p_data.tasks.agent_input.AgentInput`:
    (:mod:`p2p_models.pick2place.refinement`), since a steep slot must be entered within a
    few degrees of its normal;
 4. the **views**: depth rendered along each direction from ``view_distance`` m behind the
-   task's view target (:mod:`p2p_models.scene.views`), at the captures' intrinsics.
+   task's view target (:mod:`p2p_models.scene.views`), at the captures' intrinsics. By
+   default that distance is the TSDF's voxel edge times the focal length (px), so that a
+   pixel spans one voxel at the target: the object encoder and the view encoder both
+   downsample by 4, so the object's kernel then has the scene's scale and the
+   cross-correlation matches shapes at their true size (with 8 mm voxels seen from 0.4 m,
+   the kernel drew the object at half the scene's scale).
 """
 
 from __future__ import annotations
@@ -108,8 +113,9 @@ class CandidateConfig:
     shell: str = "oracle"
     shell_checkpoint: str | None = None
     scene: str = "tsdf"
-    view_distance: float = 0.4
-    """Metres from the view target back along ``-d`` to each view's camera."""
+    view_distance: float | None = None
+    """Metres from the view target back along ``-d`` to each view's camera; None: the TSDF's
+    voxel edge times the views' focal length (module docstring, step 4)."""
     press: float = 0.0
     """How far (m) past the expected contact the placement goes (the task's
     :attr:`p2p_data.tasks.base.Task.press`: its guarded insertion stops at the real one)."""
@@ -118,7 +124,8 @@ class CandidateConfig:
         check_shell(self.shell, self.shell_checkpoint)
         require(self.scene in ("tsdf", "nerf"), f"scene must be 'tsdf' or 'nerf', got "
                 f"{self.scene!r}")
-        require(0.1 <= self.view_distance <= 2.0, "view_distance must be in [0.1, 2] m")
+        require(self.view_distance is None or 0.1 <= self.view_distance <= 2.0,
+                "view_distance must be in [0.1, 2] m")
         require(0.0 <= self.press <= 0.1, f"press must be in [0, 0.1] m, got {self.press}")
 
     @classmethod
@@ -127,9 +134,17 @@ class CandidateConfig:
         (:attr:`p2p_data.tasks.base.Task.directions`)."""
         spec = get_task(task)
         c = spec.directions
+        res, voxel = spec.object_volume
         return replace(cls(DirectionPrior(c.axis, c.half_angle_deg, c.n, c.max_z),
                            refine=RefineConfig(rounds=c.refine_rounds, max_z=c.max_z),
+                           tsdf=TSDFConfig(resolution=res, voxel_size=voxel),
                            press=spec.press), **changes)
+
+    def distance(self, intr: Intrinsics) -> float:
+        """The views' distance (m) behind their target for views of intrinsics ``intr``."""
+        if self.view_distance is not None:
+            return self.view_distance
+        return float(self.tsdf.voxel_size * intr.fy)
 
 
 @dataclass(frozen=True, eq=False)
@@ -213,8 +228,9 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     scene = _scene(cfg)
     scene.fit(inp.captures)
     dirs = cfg.directions.directions()
-    views = np.stack([view_pose(inp.view_target, d, cfg.view_distance) for d in dirs])
     intr = inp.captures.intrinsics
+    distance = cfg.distance(intr)
+    views = np.stack([view_pose(inp.view_target, d, distance) for d in dirs])
     depths = np.stack([scene.render_depth(intr, T) for T in views]).astype(np.float32)
     return Candidates(shell, tsdf, grasps, volumes, scene, intr, dirs, views, depths,
-                      np.asarray(inp.view_target, float), cfg.view_distance, cfg.press)
+                      np.asarray(inp.view_target, float), distance, cfg.press)

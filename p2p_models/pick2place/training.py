@@ -18,9 +18,9 @@ towards it.
 Losses (binary cross-entropy throughout, as the paper):
 
 * a demonstration: :func:`p2p_models.pick2place.affordance.pixel_loss` on its map (the labelled
-pixel
-  positive, the map's other pixels negative), plus for each negative map the cross-entropy
-  of its highest logit and of its mean against 0;
+  pixel positive, the map's other pixels negative), plus the cross-entropy of one softmax
+  over every pixel of its map and of all its negative maps, the labelled pixel the target
+  (the argmax over candidates, as a loss);
 * an attempt: the cross-entropy of the chosen pixel's logit against the attempt's reward,
   nothing else (a reward says nothing of the pixels not tried).
 
@@ -37,9 +37,12 @@ until a held-out loss plateaus (:mod:`p2p_models.plateau`) and keeps the best we
 
 Hard negatives (:func:`mine_negatives`): a decision takes the argmax over about 200 views x
 72 picks x 19,200 pixels, so random negatives leave most of what competes untrained. Every
-``mine_every`` steps each demonstration's negatives are topped up with the episode's wrong
-views and picks that the model then scores highest; the held-out loss is computed the same
-way, against the model's current hardest competitors.
+``mine_every`` steps each demonstration gets the (coarse view, pick) pairs of its episode
+that the model then scores highest while their orientation is more than ``PAIR_DEG`` off
+the goal (what the policy's argmax would take instead: a wrong view *and* a wrong pick
+together, which per-axis mining never shows), and the wrong picks it scores highest in its
+own view; the held-out loss is computed the same way, against the model's current hardest
+competitors.
 """
 
 from __future__ import annotations
@@ -52,6 +55,7 @@ import torch
 from torch import nn
 
 from p2p_data.config import require
+from p2p_data.sim.gripper import insertion_rotation
 from p2p_models.object.conversion import tsdf_rotation
 from p2p_models.object.tsdf import rotate_tsdf
 from p2p_models.pick2place.affordance import AffordanceModel, pixel_loss
@@ -70,6 +74,8 @@ must rank a roll 10 degrees off below the right one."""
 NEAR_VIEW_DEG = (5.0, 12.0)
 """Near-miss views: directions this many degrees off the demonstrated one (the refinement
 needs the score to peak at the slot's normal)."""
+PAIR_DEG = 5.0
+"""Orientation error (degrees) beyond which a mined (view, pick) pair is a negative."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,37 +90,38 @@ class MapSample:
     reward: float
     demo: bool
     neg_volumes: torch.Tensor
-    """(J, R, R, R), J >= 0"""
+    """(J, R, R, R), J >= 0: wrong orientations in this view"""
     neg_depths: torch.Tensor
-    """(L, H, W), L >= 0"""
+    """(L, H, W), L >= 0: wrong views for this orientation"""
     pool: NegativePool | None = None
     """Where hard negatives are mined from (:func:`mine_negatives`); None: no mining."""
-    n_random_views: int = -1
-    """How many of ``neg_depths`` were drawn at random (the rest mined); -1: all."""
-    n_random_volumes: int = -1
+    mined_depths: torch.Tensor | None = None
+    """(P, H, W): the views of the mined (view, orientation) pairs; None: none yet"""
+    mined_volumes: torch.Tensor | None = None
+    """(P, R, R, R): their orientations"""
 
     def __post_init__(self) -> None:
-        if self.n_random_views < 0:
-            object.__setattr__(self, "n_random_views", len(self.neg_depths))
-        if self.n_random_volumes < 0:
-            object.__setattr__(self, "n_random_volumes", len(self.neg_volumes))
+        if self.mined_depths is None:
+            object.__setattr__(self, "mined_depths", self.depth.new_zeros((0, *self.depth.shape)))
+            object.__setattr__(self, "mined_volumes",
+                               self.volume.new_zeros((0, *self.volume.shape)))
 
 
 @dataclass(frozen=True, eq=False)
 class NegativePool:
-    """A demonstration's candidate views and volumes that are wrong for its label: the
-    episode's coarse views whose direction is more than ``NEG_DEG`` off for the label's
-    pick, and the picks' volumes more than ``NEAR_ROLLS[3] / 2`` degrees off in the label's
-    view (tensors shared by the episode's samples)."""
+    """A demonstration's candidates that are wrong for its label: every (coarse view, pick)
+    pair of the episode whose placed orientation is more than ``PAIR_DEG`` off the goal's,
+    and every pick more than ``PAIR_DEG`` off in the label's own view (tensors shared by the
+    episode's samples)."""
 
     depths: torch.Tensor
     """(V, H, W) every coarse view of the episode"""
-    view_ok: torch.Tensor
-    """(V,) bool: the views that are negatives"""
     volumes: torch.Tensor
     """(K, R, R, R) every pick's volume"""
+    pair_ok: torch.Tensor
+    """(V, K) bool: the (view, pick) pairs that are negatives"""
     volume_ok: torch.Tensor
-    """(K,) bool: the volumes that are negatives"""
+    """(K,) bool: the picks that are negatives in the label's view"""
 
 
 @dataclass(frozen=True)
@@ -151,12 +158,22 @@ def _rolled(c: Candidates, T_pick: np.ndarray, degrees: np.ndarray) -> torch.Ten
     return rotate_tsdf(torch.from_numpy(c.tsdf.values), torch.from_numpy(Rz @ R_VO).float())
 
 
+def pair_errors(c: Candidates, R_world_O0: np.ndarray, R_goal: np.ndarray) -> np.ndarray:
+    """(V, K) degrees between the goal orientation and the object placed along each of the
+    candidates' directions with each pick (:func:`p2p_models.pick2place.labels.orientation_error`
+    for every pair)."""
+    ins = np.stack([insertion_rotation(d) for d in c.directions])  # (V, 3, 3)
+    A = np.stack([g.T_world_G[:3, :3].T @ R_world_O0 for g in c.grasps])  # (K, 3, 3)
+    tr = np.einsum("jab,kba->jk", R_goal.T @ ins, A)
+    return np.degrees(np.arccos(np.clip((tr - 1) / 2, -1.0, 1.0)))
+
+
 def demo_sample(c: Candidates, lab: PlaceLabel, T_goal_O: np.ndarray,
                 rng: np.random.Generator, n_volumes: int = 2, n_rolls: int = 6,
                 n_views: int = 3, n_near: int = 3) -> MapSample:
     """A demonstration's label with its negatives (module docstring), drawn from ``rng``;
     ``n_near`` of the rolls and of the views are near misses (:data:`NEAR_ROLLS`,
-    :data:`NEAR_VIEW_DEG`). Its pool holds the episode's wrong views and volumes for
+    :data:`NEAR_VIEW_DEG`). Its pool holds the episode's wrong (view, pick) pairs for
     :func:`mine_negatives`."""
     T_O0 = c.T_world_C @ c.tsdf.T_cam_O
     R0, Rg = T_O0[:3, :3], T_goal_O[:3, :3]
@@ -169,34 +186,58 @@ def demo_sample(c: Candidates, lab: PlaceLabel, T_goal_O: np.ndarray,
     rolls = _rolled(c, lab.T_pick, angles)
     near = [c.render(d)[1] for d in _near_directions(lab.d, n_near, rng)]
     views = np.concatenate([c.depths[v_idx], np.asarray(near).reshape(-1, *lab.depth.shape)])
-    pool = NegativePool(_depth(c.depths), torch.from_numpy(v_err > NEG_DEG),
-                        c.grasp_volumes, torch.from_numpy(g_err > NEAR_ROLLS[3] / 2))
+    pool = NegativePool(_depth(c.depths), c.grasp_volumes,
+                        torch.from_numpy(pair_errors(c, R0, Rg) > PAIR_DEG),
+                        torch.from_numpy(g_err > PAIR_DEG))
     return MapSample(_depth(lab.depth), lab.volume, lab.uv, 1.0, True,
                      torch.cat([c.grasp_volumes[g_idx], rolls]), _depth(views), pool)
 
 
+def _best_logits(model: AffordanceModel, depths: torch.Tensor, volumes: torch.Tensor,
+                 chunk: int = 16) -> torch.Tensor:
+    """(V, K): the highest logit of each (view, volume) map where the view sees something,
+    searched on the decoder's grid (:meth:`AffordanceModel.scores` without upsampling)."""
+    kernels = model.object(volumes)
+    out = []
+    for v0 in range(0, len(depths), chunk):
+        d = depths[v0:v0 + chunk]
+        s = model.scores(d, kernels=kernels, upsample=False)
+        seen = nn.functional.adaptive_max_pool2d((d > 0).float()[:, None], s.shape[-2:]) > 0
+        s = torch.where(seen, s, torch.full_like(s, -torch.inf))
+        out.append(s.flatten(2).max(dim=2).values)
+    return torch.cat(out)
+
+
+def _top(best: torch.Tensor, ok: torch.Tensor, k: int) -> torch.Tensor:
+    """Flat indices of the ``k`` highest entries of ``best`` where ``ok``."""
+    masked = torch.where(ok, best, torch.full_like(best, -torch.inf)).flatten()
+    return torch.topk(masked, min(k, int(ok.sum()))).indices
+
+
 @torch.no_grad()
-def mine_negatives(model: AffordanceModel, samples: list[MapSample], k_views: int = 4,
+def mine_negatives(model: AffordanceModel, samples: list[MapSample], k_pairs: int = 4,
                    k_volumes: int = 4) -> None:
-    """Give every sample with a pool its ``k_views`` views and ``k_volumes`` volumes that
-    the model now scores highest among the pool's negatives, in place of those mined
-    before (the sample's first negatives, drawn at random, stay)."""
+    """Give every sample with a pool the ``k_pairs`` (view, pick) pairs of its pool and the
+    ``k_volumes`` picks in its own view that the model now scores highest among the wrong
+    ones: what the policy's argmax over the episode's candidates would pick instead of the
+    label. They replace those mined before; the drawn negatives stay. The pool's best
+    logits are computed once per episode (its samples share the pool's tensors)."""
     was = model.training
     model.eval()
+    pool_best: dict[int, torch.Tensor] = {}
     for i, s in enumerate(samples):
-        if s.pool is None:
-            continue
         p = s.pool
-        views = p.depths[p.view_ok]
-        v_best = model.scores(views, s.volume[None])[:, 0].flatten(1).max(dim=1).values
-        vols = p.volumes[p.volume_ok]
-        g_best = model.scores(s.depth[None], vols)[0].flatten(1).max(dim=1).values
-        top_v = views[torch.topk(v_best, min(k_views, len(v_best))).indices]
-        top_g = vols[torch.topk(g_best, min(k_volumes, len(g_best))).indices]
-        base_v, base_g = s.neg_depths[: s.n_random_views], s.neg_volumes[: s.n_random_volumes]
-        samples[i] = replace(s, neg_depths=torch.cat([base_v, top_v]),
-                             neg_volumes=torch.cat([base_g, top_g]),
-                             n_random_views=len(base_v), n_random_volumes=len(base_g))
+        if p is None:
+            continue
+        key = id(p.depths)
+        if key not in pool_best:
+            pool_best[key] = _best_logits(model, p.depths, p.volumes)
+        flat = _top(pool_best[key], p.pair_ok, k_pairs)
+        vi, ki = flat // p.volumes.shape[0], flat % p.volumes.shape[0]
+        gi = _top(_best_logits(model, s.depth[None], p.volumes)[0], p.volume_ok, k_volumes)
+        depths = torch.cat([p.depths[vi], s.depth[None].expand(len(gi), -1, -1)])
+        samples[i] = replace(s, mined_depths=depths,
+                             mined_volumes=torch.cat([p.volumes[ki], p.volumes[gi]]))
     model.train(was)
 
 
@@ -253,10 +294,13 @@ def rolled_sample(s: MapSample, degrees: float) -> MapSample | None:
     if depth[v, u] <= 0:
         return None
     rot = torch.from_numpy(R).float()
-    negs = (rotate_tsdf(s.neg_volumes, rot.expand(len(s.neg_volumes), 3, 3))
-            if len(s.neg_volumes) else s.neg_volumes)
-    return MapSample(depth, rotate_tsdf(s.volume, rot)[0], (u, v), s.reward, s.demo, negs,
-                     roll_images(s.neg_depths, degrees))
+
+    def turned(vols: torch.Tensor) -> torch.Tensor:
+        return rotate_tsdf(vols, rot.expand(len(vols), 3, 3)) if len(vols) else vols
+
+    return MapSample(depth, rotate_tsdf(s.volume, rot)[0], (u, v), s.reward, s.demo,
+                     turned(s.neg_volumes), roll_images(s.neg_depths, degrees), None,
+                     roll_images(s.mined_depths, degrees), turned(s.mined_volumes))
 
 
 def _augmented(s: MapSample, cfg: AffordanceTrainConfig, rng: np.random.Generator
@@ -280,6 +324,8 @@ def sample_loss(model: AffordanceModel, s: MapSample) -> torch.Tensor:
     negs = [maps[1:]]
     if len(s.neg_depths):
         negs.append(model.scores(s.neg_depths, s.volume[None])[:, 0])
+    if len(s.mined_depths):
+        negs.append(model.pair_scores(s.mined_depths, s.mined_volumes))
     joint = torch.cat([maps[:1], *negs]).flatten()
     label = torch.tensor(s.uv[1] * maps.shape[-1] + s.uv[0])
     return loss + nn.functional.cross_entropy(joint[None], label[None])

@@ -12,7 +12,7 @@ from p2p_bench.tables.figures import (
     success_vs_demos,
 )
 from p2p_bench.tables.report import Cell
-from p2p_models.pick2place.affordance import AffordanceModel
+from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
 
 
 def _cells():
@@ -44,7 +44,7 @@ class WavyModel(AffordanceModel):
     """Maps that differ from grasp to grasp everywhere (an untrained model's barely do), so
     the best over grasps is not any one grasp's map."""
 
-    def scores(self, depth, tsdfs=None, kernels=None):
+    def scores(self, depth, tsdfs=None, kernels=None, upsample=True):
         n = (kernels if kernels is not None else tsdfs).shape[0]
         v, h, w = depth.shape
         k = torch.arange(n, dtype=torch.float32)[None, :, None, None]
@@ -55,7 +55,7 @@ class WavyModel(AffordanceModel):
 
 def test_affordance_sheet_draws_each_view_s_best_map_over_grasps(tmp_path):
     torch.manual_seed(0)
-    model = WavyModel().eval()
+    model = WavyModel(AffordanceConfig(tsdf_resolution=48)).eval()  # block's 48^3 volumes
     (row,) = affordance_rows(model, "block-insertion", "id", 1)
     c, p = row.rollout.choice.candidates, row.rollout.choice.placement
     assert row.views[0] == p.view and len(row.views) == 4  # the chosen view first

@@ -1,6 +1,7 @@
 """The affordance model: overfits a labelled placement, is shift-equivariant, and tells
 orientations apart where only one fits."""
 
+import numpy as np
 import pytest
 import torch
 
@@ -139,3 +140,33 @@ def test_a_decoder_pushed_all_negative_still_learns():
     pixel_loss(logits, 0, 0, (86, 60)).backward()
     for name, p in (("view", model.view.net[0][0].weight), ("decoder", model.decoder[0].weight)):
         assert float(p.grad.abs().max()) > 0, f"no gradient reaches the {name} layer"
+
+
+@pytest.mark.parametrize("tilt_deg", [0.0, 5.0, 30.0])
+def test_view_normals_of_a_tilted_plane_are_its_normal(tilt_deg):
+    """A plane 0.4 m away turned ``tilt_deg`` about the view's y axis: every pixel whose
+    neighbours see it has the normal (sin t, 0) in x, y; the border, whose neighbours are
+    off the image, has none."""
+    from p2p_models.pick2place.affordance import view_normals
+
+    f, h, w = 103.92, 120, 160
+    t = np.radians(tilt_deg)
+    n = np.array([np.sin(t), 0.0, -np.cos(t)])
+    v, u = np.mgrid[0:h, 0:w]
+    rays = np.stack([(u - (w - 1) / 2) / f, (v - (h - 1) / 2) / f, np.ones((h, w))], axis=-1)
+    depth = torch.from_numpy(-0.4 * np.cos(t) / (rays @ n))[None]
+    got = view_normals(depth, f)[0].numpy()
+    inner = got[:, 2:-2, 2:-2]
+    np.testing.assert_allclose(inner[0], np.sin(t), atol=1e-6)
+    np.testing.assert_allclose(inner[1], 0.0, atol=1e-6)
+    assert np.all(got[:, 0, :] == 0) and np.all(got[:, :, -1] == 0)
+
+
+def test_normals_are_zero_next_to_pixels_that_see_nothing():
+    from p2p_models.pick2place.affordance import view_normals
+
+    depth = torch.full((1, 20, 20), 0.5)
+    depth[0, :, 10:] = 0.0
+    got = view_normals(depth, 100.0)[0]
+    assert torch.all(got[:, 3:-3, 3:8] == 0)  # flat, facing: (0, 0)
+    assert torch.all(got[:, :, 8:] == 0)  # within 2 px of nothing, or nothing

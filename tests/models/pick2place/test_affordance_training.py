@@ -82,31 +82,75 @@ def test_an_empty_buffer_is_a_clear_error():
 
 
 def _pooled(pit_uv, vol_seed):
-    """A demo whose pool holds three wrong views (pits elsewhere) and three wrong volumes."""
+    """A demo whose pool holds three views (pits elsewhere) and three volumes; the pairs
+    (0, 0) and (2, *) are not negatives, nor volume 0 in the demo's own view."""
     from p2p_models.pick2place.training import NegativePool
 
     s = _demo(pit_uv, vol_seed)
     views = torch.stack([_scene(uv) for uv in ((2, 2), (30, 20), (15, 3))])
     vols = torch.stack([_volume(k) for k in (11, 12, 13)])
-    pool = NegativePool(views, torch.tensor([True, True, False]), vols,
-                        torch.tensor([False, True, True]))
+    pair_ok = torch.tensor([[False, True, True], [True, True, True], [False, False, False]])
+    pool = NegativePool(views, vols, pair_ok, torch.tensor([False, True, True]))
     return MapSample(s.depth, s.volume, s.uv, 1.0, True, s.neg_volumes, s.neg_depths, pool)
 
 
-def test_mining_adds_the_pool_s_highest_scoring_negatives_only():
+def test_mining_adds_the_pool_s_highest_scoring_wrong_pairs_only():
     from p2p_models.pick2place.training import mine_negatives
 
     model, samples = _model(), [_pooled((8, 10), 1)]
-    mine_negatives(model, samples, k_views=1, k_volumes=1)
+    mine_negatives(model, samples, k_pairs=2, k_volumes=1)
     s = samples[0]
-    assert (len(s.neg_depths), len(s.neg_volumes)) == (1 + 1, 2 + 1)  # the drawn ones stay
+    assert (len(s.neg_depths), len(s.neg_volumes)) == (1, 2)  # the drawn ones stay
+    assert (len(s.mined_depths), len(s.mined_volumes)) == (2 + 1, 2 + 1)
     with torch.no_grad():
-        v = model.scores(s.pool.depths[:2], s.volume[None])[:, 0].flatten(1).max(1).values
-        g = model.scores(s.depth[None], s.pool.volumes[1:])[0].flatten(1).max(1).values
-    assert torch.equal(s.neg_depths[1], s.pool.depths[int(v.argmax())])  # of views 0, 1
-    assert torch.equal(s.neg_volumes[2], s.pool.volumes[1 + int(g.argmax())])  # of 1, 2
-    mine_negatives(model, samples, k_views=1, k_volumes=1)  # again: replaced, not piled up
-    assert (len(samples[0].neg_depths), len(samples[0].neg_volumes)) == (2, 3)
+        best = torch.stack([torch.stack([model.scores(s.pool.depths[j:j + 1],
+                                                      s.pool.volumes[k:k + 1],
+                                                      upsample=False).max()
+                                         for k in range(3)]) for j in range(3)])
+        own = model.scores(s.depth[None], s.pool.volumes, upsample=False)[0]
+        own = own.flatten(1).max(1).values
+    best[~s.pool.pair_ok] = -torch.inf
+    order = torch.argsort(best.flatten(), descending=True)[:2].tolist()
+    for m, flat in enumerate(order):
+        j, k = divmod(flat, 3)
+        assert torch.equal(s.mined_depths[m], s.pool.depths[j])
+        assert torch.equal(s.mined_volumes[m], s.pool.volumes[k])
+    assert torch.equal(s.mined_depths[2], s.depth)  # the best wrong volume in its own view
+    assert torch.equal(s.mined_volumes[2], s.pool.volumes[1 + int(own[1:].argmax())])
+    mine_negatives(model, samples, k_pairs=2, k_volumes=1)  # again: replaced, not piled up
+    assert len(samples[0].mined_depths) == 3
+
+
+def test_pair_scores_are_the_diagonal_of_all_pairs():
+    model = _model()
+    depths = torch.stack([_scene((8, 10)), _scene((20, 5))])
+    vols = torch.stack([_volume(1), _volume(2)])
+    with torch.no_grad():
+        every = model.scores(depths, vols)
+        pairs = model.pair_scores(depths, vols)
+    assert torch.allclose(pairs[0], every[0, 0], atol=1e-5)
+    assert torch.allclose(pairs[1], every[1, 1], atol=1e-5)
+
+
+def test_pair_errors_match_orientation_error_for_every_pair():
+    from types import SimpleNamespace
+
+    from p2p_data.geometry import random_rotation
+    from p2p_models.pick2place.labels import orientation_error
+    from p2p_models.pick2place.training import pair_errors
+
+    rng = np.random.default_rng(3)
+    dirs = rng.normal(size=(4, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    grasps = []
+    for R in random_rotation(rng, 3):
+        T = np.eye(4)
+        T[:3, :3] = R
+        grasps.append(SimpleNamespace(T_world_G=T))
+    R0, Rg = random_rotation(rng), random_rotation(rng)
+    got = pair_errors(SimpleNamespace(directions=dirs, grasps=grasps), R0, Rg)
+    want = [[orientation_error(d, g.T_world_G[:3, :3], R0, Rg) for g in grasps] for d in dirs]
+    np.testing.assert_allclose(got, want, atol=1e-6)
 
 
 def test_fitting_stops_on_the_held_out_plateau_and_keeps_the_best_weights():
