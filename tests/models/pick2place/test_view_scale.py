@@ -48,8 +48,8 @@ def test_a_checkpoint_refuses_candidates_of_another_size_in_one_line():
     with pytest.raises(UserError, match="takes 32\\^3 object volumes; this task's "
                                         "candidates are 48\\^3: retrain"):
         check_model_fits(model, _candidates(48, 103.923))
-    with pytest.raises(UserError, match="focal length 103.92 px; these captures give "
-                                        "207.85 px"):
+    with pytest.raises(UserError, match=r"focal length 103\.92 px; these captures give "
+                                        r"207\.85 px"):
         check_model_fits(model, _candidates(32, 207.846))
     check_model_fits(AffordanceModel(AffordanceConfig(tsdf_resolution=32)),
                      _candidates(32, 207.846))  # a depth-only model takes any focal length
