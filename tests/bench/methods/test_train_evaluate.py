@@ -124,7 +124,7 @@ def test_train_from_stored_shelf_attempts(tmp_path, capsys):
 @pytest.mark.parametrize("setting,least", [("id", 95), ("ood", 90)])
 def test_oracle_choice_reaches_its_stated_rate(setting, least, tmp_path):
     """The ceiling of Pick2Place's action space on 100 test seeds (issue 21's bar: >= 95% ID,
-    >= 90% OOD); results/cpu/rows/block-insertion/oracle-choice/ holds 99/100 and 99/100.
+    >= 90% OOD); results/cpu/rows/block-insertion/oracle-choice/ holds 99/100 and 98/100.
     About 4 minutes per setting on 2 cores."""
     rows_csv = tmp_path / "rows.csv"
     assert bench_main(["evaluate", "--method", "oracle-choice", "--task", "block-insertion",
