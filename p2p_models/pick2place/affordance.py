@@ -175,12 +175,17 @@ class AffordanceModel(nn.Module):
         feats = self.view(view_inputs(depth, self.cfg.depth_unit, self.cfg.focal_px))
         corr = self.correlate(feats, kernels if kernels is not None else self.object(tsdfs))
         o, m = corr.shape[1], corr.shape[2]
-        logits = self.decoder(corr.reshape(v * o, m, *corr.shape[-2:]))
+        logits = self._decode(corr.reshape(v * o, m, *corr.shape[-2:]), (h, w), upsample)
+        return logits.view(v, o, *logits.shape[-2:])
+
+    def _decode(self, corr: torch.Tensor, size: tuple[int, int], upsample: bool = True
+                ) -> torch.Tensor:
+        """(N, M, h, w) correlations -> (N, 1, H, W) logits (``size``), or (N, 1, h, w)."""
+        logits = self.decoder(corr)
         if not upsample:
-            return logits.view(v, o, *logits.shape[-2:])
-        up = nn.functional.interpolate(logits, size=(h, w), mode="bilinear",
-                                       align_corners=False)
-        return up.view(v, o, h, w)
+            return logits
+        return nn.functional.interpolate(logits, size=size, mode="bilinear",
+                                         align_corners=False)
 
     def pair_scores(self, depth: torch.Tensor, tsdfs: torch.Tensor) -> torch.Tensor:
         """Logits (P, H, W) of P (view, TSDF) pairs: view ``depth[i]`` (P, H, W) (m) with
@@ -196,9 +201,7 @@ class AffordanceModel(nn.Module):
                                     kernels.reshape(p * m, c, kh, kw),
                                     padding=(kh // 2, kw // 2), groups=p)
         corr = corr[..., :fh, :fw].reshape(p, m, fh, fw) / (c * kh * kw) ** 0.5
-        up = nn.functional.interpolate(self.decoder(corr), size=(h, w), mode="bilinear",
-                                       align_corners=False)
-        return up[:, 0]
+        return self._decode(corr, (h, w))[:, 0]
 
 
 def pixel_loss(logits: torch.Tensor, v: int, o: int, uv: tuple[int, int]) -> torch.Tensor:

@@ -193,11 +193,11 @@ def demo_sample(c: Candidates, lab: PlaceLabel, T_goal_O: np.ndarray,
                      torch.cat([c.grasp_volumes[g_idx], rolls]), _depth(views), pool)
 
 
-def _best_logits(model: AffordanceModel, depths: torch.Tensor, volumes: torch.Tensor,
+def _best_logits(model: AffordanceModel, depths: torch.Tensor, kernels: torch.Tensor,
                  chunk: int = 16) -> torch.Tensor:
-    """(V, K): the highest logit of each (view, volume) map where the view sees something,
-    searched on the decoder's grid (:meth:`AffordanceModel.scores` without upsampling)."""
-    kernels = model.object(volumes)
+    """(V, K): the highest logit of each (view, encoded volume) map where the view sees
+    something, searched on the decoder's grid (:meth:`AffordanceModel.scores` without
+    upsampling); ``kernels`` = ``model.object(volumes)``."""
     out = []
     for v0 in range(0, len(depths), chunk):
         d = depths[v0:v0 + chunk]
@@ -220,21 +220,24 @@ def mine_negatives(model: AffordanceModel, samples: list[MapSample], k_pairs: in
     """Give every sample with a pool the ``k_pairs`` (view, pick) pairs of its pool and the
     ``k_volumes`` picks in its own view that the model now scores highest among the wrong
     ones: what the policy's argmax over the episode's candidates would pick instead of the
-    label. They replace those mined before; the drawn negatives stay. The pool's best
-    logits are computed once per episode (its samples share the pool's tensors)."""
+    label. They replace those mined before; the drawn negatives stay. The pool's volumes
+    are encoded and its best logits computed once per episode (its samples share the
+    pool's tensors)."""
     was = model.training
     model.eval()
-    pool_best: dict[int, torch.Tensor] = {}
+    pooled: dict[int, tuple[torch.Tensor, torch.Tensor]] = {}  # kernels, best logits
     for i, s in enumerate(samples):
         p = s.pool
         if p is None:
             continue
         key = id(p.depths)
-        if key not in pool_best:
-            pool_best[key] = _best_logits(model, p.depths, p.volumes)
-        flat = _top(pool_best[key], p.pair_ok, k_pairs)
+        if key not in pooled:
+            kernels = model.object(p.volumes)
+            pooled[key] = kernels, _best_logits(model, p.depths, kernels)
+        kernels, best = pooled[key]
+        flat = _top(best, p.pair_ok, k_pairs)
         vi, ki = flat // p.volumes.shape[0], flat % p.volumes.shape[0]
-        gi = _top(_best_logits(model, s.depth[None], p.volumes)[0], p.volume_ok, k_volumes)
+        gi = _top(_best_logits(model, s.depth[None], kernels)[0], p.volume_ok, k_volumes)
         depths = torch.cat([p.depths[vi], s.depth[None].expand(len(gi), -1, -1)])
         samples[i] = replace(s, mined_depths=depths,
                              mined_volumes=torch.cat([p.volumes[ki], p.volumes[gi]]))
