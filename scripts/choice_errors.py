@@ -54,6 +54,8 @@ def main() -> None:
     ap.add_argument("checkpoint")
     ap.add_argument("store", help="a block-insertion store of demonstrations (p2p-gen)")
     ap.add_argument("--episodes", default="0:10", help="a:b, the store's episodes a to b-1")
+    ap.add_argument("--no-refine-peak", action="store_true",
+                    help="place at the map's argmax pixel, not refined within its grid cell")
     args = ap.parse_args()
     a, b = (int(x) for x in args.episodes.split(":"))
     model, _ = load_affordance(args.checkpoint)
@@ -67,7 +69,8 @@ def main() -> None:
         T0 = inp.truth.T_world_object0
         T_placed = att["attempts/T_place"][0] @ invert_transform(att["attempts/T_pick"][0]) @ T0
         T_goal_O = T_placed @ invert_transform(T0) @ c.T_world_C @ c.tsdf.T_cam_O
-        p, _, _ = decide(model, c, _Anywhere(), np.random.default_rng(0), refine_cfg=cfg.refine)
+        p, _, _ = decide(model, c, _Anywhere(), np.random.default_rng(0), refine_cfg=cfg.refine,
+                         refine_peak=not args.no_refine_peak)
         if p is None:
             print(f"episode {i}: no placement")
             oks.append(False)

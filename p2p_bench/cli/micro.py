@@ -29,6 +29,7 @@ from p2p_bench.micro.shell import (
     run_train_shell,
 )
 from p2p_bench.micro.tasks import TaskBenchConfig, format_task_timings, run_task_bench
+from p2p_bench.micro.train_step import format_train_step, run_train_step_bench
 from p2p_data.tasks import TASKS
 from p2p_models.object.shell_data import ShellDataConfig
 from p2p_models.object.shell_net import ShellTrainConfig
@@ -242,8 +243,25 @@ def _latency(args: argparse.Namespace) -> None:
     print(format_latency(run_latency_bench(args.views, args.orientations)))
 
 
+def _add_train_step(sub: argparse._SubParsersAction) -> None:
+    ts = sub.add_parser("train-step", help="Pick2Place training sample cost per object "
+                                           "encoder stride",
+                        description="Time one block-insertion training sample's forward and "
+                                    "backward pass with the object encoder's stride 1 and 2, "
+                                    "in one run, and print the ratio.",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    ts.add_argument("--volumes", type=int, default=17, help="object volumes per sample")
+    ts.add_argument("--views", type=int, default=9, help="views per sample")
+    ts.add_argument("--resolution", type=int, default=48, help="object volume resolution")
+    ts.set_defaults(func=_train_step)
+
+
+def _train_step(args: argparse.Namespace) -> None:
+    print(format_train_step(run_train_step_bench(args.volumes, args.views, args.resolution)))
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the micro-benchmark commands."""
     for add in (_add_render, _add_assets, _add_tasks, _add_perf, _add_grasps, _add_train_shell,
-                _add_eval_shell, _add_scenes, _add_latency):
+                _add_eval_shell, _add_scenes, _add_latency, _add_train_step):
         add(sub)

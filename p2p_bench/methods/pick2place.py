@@ -83,7 +83,10 @@ class TrainRunConfig:
     """Stored episodes used per store, the first ones; -1: all committed."""
     seed: int = 0
     optim: AffordanceTrainConfig = field(default_factory=AffordanceTrainConfig)
-    model: AffordanceConfig = field(default_factory=AffordanceConfig)
+    model: AffordanceConfig = field(default_factory=lambda: AffordanceConfig(object_stride=2))
+    """The model trained (its object volume resolution and focal length set by
+    :meth:`model_config`); new models encode the object at a quarter of the first design's
+    cost (:attr:`p2p_models.pick2place.affordance.AffordanceConfig.object_stride`)."""
     plateau: PlateauConfig = field(default_factory=PlateauConfig)
     """When offline training stops (:mod:`p2p_models.plateau`); ``optim.steps`` is unused
     there (it is the online updates' step count)."""

@@ -133,11 +133,12 @@ def random_placement(c: Candidates, rng: np.random.Generator) -> Placement | Non
 
 def decide(model: AffordanceModel, c: Candidates, workspace: Workspace,
            rng: np.random.Generator, epsilon: float = 0.0, top: int = 200,
-           refine_cfg: RefineConfig | None = None, ranked_views: int = 16
-           ) -> tuple[Placement | None, bool, Candidates]:
+           refine_cfg: RefineConfig | None = None, ranked_views: int = 16,
+           refine_peak: bool = True) -> tuple[Placement | None, bool, Candidates]:
     """The chosen placement (module docstring), whether it was an exploratory one, and the
     candidates it indexes (with the refined views, restricted to the ``ranked_views`` best,
-    when ``refine_cfg`` has rounds)."""
+    when ``refine_cfg`` has rounds); ``refine_peak``: positions refined within the map's
+    grid cell (:func:`p2p_models.pick2place.policy.refined_pixel`)."""
     if epsilon > 0 and rng.random() < epsilon:
         return random_placement(c, rng), True, c
     kernels = model.object(c.grasp_volumes) if c.grasps else None
@@ -146,7 +147,7 @@ def decide(model: AffordanceModel, c: Candidates, workspace: Workspace,
         c = top_views(c, scores, ranked_views)
     ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
                              c.T_world_C, top=top, clearance=CLEARANCE,
-                             volumes=c.grasp_volumes, kernels=kernels)
+                             volumes=c.grasp_volumes, kernels=kernels, refine_peak=refine_peak)
     return best_feasible(ranked, admissible(workspace)), False, c
 
 

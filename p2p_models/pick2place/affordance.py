@@ -13,12 +13,20 @@ object orientations stays cheap on a CPU:
   depth axis (the view's z, :mod:`p2p_models.object.tsdf` index order) to 1 (strides 2, 2, 2 along
   depth, then a convolution spanning the remaining depth), then 4 2D convolutions, the 2nd
   and 4th with stride 2, producing ``M * C`` channels on a (R/4) x (R/4) grid: M kernels of C
-  channels. Both encoders downsample by 4, so the kernel has the scene's scale where a
-  voxel spans a pixel (:mod:`p2p_models.pick2place.candidates`, step 4).
+  channels. With ``object_stride`` 2 the first 3D convolution also halves the two in-plane
+  axes and the 2nd 2D convolution keeps its size (the same (R/4) x (R/4) kernels at about a
+  quarter of the cost: 48^3 volumes, 86 M instead of 330 M multiply-adds each). Both
+  encoders downsample by 4, so the kernel has the scene's scale where a voxel spans a pixel
+  (:mod:`p2p_models.pick2place.candidates`, step 4).
 * **Cross-correlation**: the scene features correlated with each orientation's M kernels
   (``conv2d``, "same" padding), giving M channels per (view, orientation) pair.
 * **Decoder**: 2 convolutions to one channel, upsampled bilinearly x4 to H x W: the logits
-  of the affordance map, one per pixel. Its hidden layer has only M channels, so it uses a
+  of the affordance map, one per pixel. A bilinear map's maximum lies within half a pixel of
+  a grid node, and the nodes are 4 pixels apart (15 mm at block insertion's 0.42 m views,
+  against the slot's 3 mm clearance), so with ``subpixel`` the last convolution gives 16
+  channels instead, the logits of each grid cell's 4 x 4 pixels (rearranged by
+  ``pixel_shuffle``, as sub-pixel convolution): the argmax can fall on any pixel. Its
+  hidden layer has only M channels, so it uses a
   leaky ReLU (slope ``DECODER_SLOPE``): with a plain ReLU, one large step can turn all M
   negative everywhere, after which the map is constant and no gradient reaches any layer
   (seen in a 1-demo run: the map's logits all equal, the loss stuck at its initial value).
@@ -39,6 +47,10 @@ from p2p_data.config import require
 
 DECODER_SLOPE = 0.01
 """Negative slope of the decoder's hidden activation (module docstring)."""
+SCALE = 4
+"""Pixels per decoder grid cell along each image axis."""
+SUBPIXELS = SCALE * SCALE
+"""Logits per grid cell of a ``subpixel`` decoder."""
 
 
 @dataclass(frozen=True)
@@ -56,8 +68,17 @@ class AffordanceConfig:
     view encoder also sees each pixel's surface normal (:func:`view_normals`); 0: depth
     only (checkpoints made before normals)."""
 
+    subpixel: bool = False
+    """The decoder gives every pixel its own logit (module docstring); False: bilinear
+    upsampling of the decoder's grid (checkpoints made before)."""
+    object_stride: int = 1
+    """In-plane stride of the object encoder's first 3D convolution, 1 or 2 (module
+    docstring); 1: checkpoints made before."""
+
     def __post_init__(self) -> None:
         require(self.tsdf_resolution % 8 == 0, "tsdf_resolution must be a multiple of 8")
+        require(self.object_stride in (1, 2), f"object_stride must be 1 or 2, got "
+                f"{self.object_stride}")
         require(self.view_channels >= 1 and self.kernels >= 1, "channels must be >= 1")
         require(self.focal_px >= 0, f"focal_px must be >= 0, got {self.focal_px}")
 
@@ -89,15 +110,15 @@ class ObjectEncoder(nn.Module):
 
     def __init__(self, cfg: AffordanceConfig) -> None:
         super().__init__()
-        c, r = cfg.object_channels, cfg.tsdf_resolution
+        c, r, s = cfg.object_channels, cfg.tsdf_resolution, cfg.object_stride
         self.cfg = cfg
         self.volume = nn.Sequential(
-            nn.Conv3d(1, c, 3, stride=(2, 1, 1), padding=1), nn.ReLU(),
+            nn.Conv3d(1, c, 3, stride=(2, s, s), padding=1), nn.ReLU(),
             nn.Conv3d(c, c, 3, stride=(2, 1, 1), padding=1), nn.ReLU(),
             nn.Conv3d(c, c, 3, stride=(2, 1, 1), padding=1), nn.ReLU(),
             nn.Conv3d(c, c, (r // 8, 3, 3), padding=(0, 1, 1)), nn.ReLU())
         m = cfg.kernels * cfg.view_channels
-        self.plane = nn.Sequential(_conv(c, c), _conv(c, c, 2), _conv(c, c),
+        self.plane = nn.Sequential(_conv(c, c), _conv(c, c, 3 - s), _conv(c, c),
                                    nn.Conv2d(c, m, 3, stride=2, padding=1))
 
     def forward(self, tsdf: torch.Tensor) -> torch.Tensor:
@@ -155,7 +176,8 @@ class AffordanceModel(nn.Module):
         m = self.cfg.kernels
         self.decoder = nn.Sequential(nn.Conv2d(m, m, 3, padding=1),
                                      nn.LeakyReLU(DECODER_SLOPE),
-                                     nn.Conv2d(m, 1, 3, padding=1))
+                                     nn.Conv2d(m, SUBPIXELS if self.cfg.subpixel else 1, 3,
+                                               padding=1))
 
     def correlate(self, feats: torch.Tensor, kernels: torch.Tensor) -> torch.Tensor:
         """(V, C, h, w) scene features x (O, M, C, k, k) kernels -> (V, O, M, h, w)."""
@@ -169,8 +191,9 @@ class AffordanceModel(nn.Module):
                kernels: torch.Tensor | None = None, upsample: bool = True) -> torch.Tensor:
         """Logits (V, O, H, W) for V views (V, H, W) (m) and O rotated TSDFs (O, R, R, R),
         or their ``kernels`` (``self.object(tsdfs)``) when already encoded; without
-        ``upsample``, the decoder's (V, O, H/4, W/4) before the bilinear upsampling (whose
-        values lie between them: the same maxima, 16 times cheaper to search)."""
+        ``upsample``, the decoder's (V, O, H/4, W/4) grid: before the bilinear upsampling
+        (whose values lie between them), or with ``subpixel`` each cell's best pixel; about
+        the same maxima either way, 16 times cheaper to search."""
         v, h, w = depth.shape
         feats = self.view(view_inputs(depth, self.cfg.depth_unit, self.cfg.focal_px))
         corr = self.correlate(feats, kernels if kernels is not None else self.object(tsdfs))
@@ -180,12 +203,18 @@ class AffordanceModel(nn.Module):
 
     def _decode(self, corr: torch.Tensor, size: tuple[int, int], upsample: bool = True
                 ) -> torch.Tensor:
-        """(N, M, h, w) correlations -> (N, 1, H, W) logits (``size``), or (N, 1, h, w)."""
+        """(N, M, h, w) correlations -> (N, 1, H, W) logits (``size``), or (N, 1, h, w):
+        each grid cell's highest (``subpixel``: over its 4 x 4 pixels)."""
         logits = self.decoder(corr)
+        if not self.cfg.subpixel:
+            if not upsample:
+                return logits
+            return nn.functional.interpolate(logits, size=size, mode="bilinear",
+                                             align_corners=False)
         if not upsample:
-            return logits
-        return nn.functional.interpolate(logits, size=size, mode="bilinear",
-                                         align_corners=False)
+            return logits.amax(dim=1, keepdim=True)
+        # the grid is ceil(H / 4) x ceil(W / 4) (two stride-2 convolutions): crop the rest
+        return nn.functional.pixel_shuffle(logits, SCALE)[..., :size[0], :size[1]]
 
     def pair_scores(self, depth: torch.Tensor, tsdfs: torch.Tensor) -> torch.Tensor:
         """Logits (P, H, W) of P (view, TSDF) pairs: view ``depth[i]`` (P, H, W) (m) with

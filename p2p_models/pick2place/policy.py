@@ -10,7 +10,12 @@ pairs at once, and every pixel of every map is a candidate placement ``(u, v, R_
 a_insert)``.
 
 :func:`rank_placements` returns the ``top`` best candidates as full placements (T_pick,
-a_insert, T_place, the placed object pose), best first; :func:`best_feasible` takes the
+a_insert, T_place, the placed object pose), best first;
+a model whose map is its decoder's grid upsampled bilinearly (no ``subpixel``) peaks only
+next to a grid node, 4 pixels apart (15 mm at block insertion's views), so each
+placement's position is refined within the cell by a parabola through the grid's logits
+at the peak and its neighbours along each axis (:func:`refined_pixel`; the placement keeps
+the map's pixel as ``uv``); :func:`best_feasible` takes the
 first that a constraint accepts (the limited-workspace ball, reachability): the diversity of
 solutions is the paper's point.
 """
@@ -32,7 +37,7 @@ from p2p_models.object.conversion import (
 )
 from p2p_models.object.grasps import Grasp
 from p2p_models.object.tsdf import ObjectTSDF, rotate_tsdf
-from p2p_models.pick2place.affordance import AffordanceModel
+from p2p_models.pick2place.affordance import SCALE, AffordanceModel
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,6 +48,8 @@ class Placement:
     view: int
     grasp: int
     uv: tuple[int, int]
+    """The map's pixel (the position placed at may lie within its grid cell:
+    :func:`refined_pixel`)."""
     a_insert: np.ndarray
     R_object: np.ndarray
     T_pick: np.ndarray
@@ -79,16 +86,52 @@ def _top_pixels(model: AffordanceModel, depths: np.ndarray, kernels: torch.Tenso
     return sorted(best, key=lambda t: -t[0])[:top]
 
 
+def parabola_peak(left: float, mid: float, right: float) -> float:
+    """Where the parabola through (-1, left), (0, mid), (1, right) peaks, within [-0.5,
+    0.5]; 0 where it has no maximum (``mid`` not above both neighbours' mean)."""
+    curve = left - 2.0 * mid + right
+    if not curve < 0:
+        return 0.0
+    return float(np.clip(0.5 * (left - right) / curve, -0.5, 0.5))
+
+
+def refined_pixel(model: AffordanceModel, depth: torch.Tensor, kernel: torch.Tensor,
+                  uv: tuple[int, int], grid: np.ndarray | None = None) -> tuple[float, float]:
+    """The (u, v) (px, fractional) where the map of view ``depth`` (H, W) (m) and one
+    encoded volume ``kernel`` (1, M, C, k, k) peaks near its argmax pixel ``uv``: the grid
+    node next to ``uv`` moved by :func:`parabola_peak` along each axis, the grid's logits
+    (``grid`` (h, w) if already computed) read at the node and its neighbours (module
+    docstring); ``uv`` itself for a ``subpixel`` model, which gives every pixel its own
+    logit."""
+    if model.cfg.subpixel:
+        return float(uv[0]), float(uv[1])
+    g = grid if grid is not None else model_grid(model, depth, kernel)
+    h, w = g.shape
+    i = int(np.clip(np.rint((uv[1] + 0.5) / SCALE - 0.5), 0, h - 1))
+    j = int(np.clip(np.rint((uv[0] + 0.5) / SCALE - 0.5), 0, w - 1))
+    di = parabola_peak(g[i - 1, j], g[i, j], g[i + 1, j]) if 0 < i < h - 1 else 0.0
+    dj = parabola_peak(g[i, j - 1], g[i, j], g[i, j + 1]) if 0 < j < w - 1 else 0.0
+    return (j + dj + 0.5) * SCALE - 0.5, (i + di + 0.5) * SCALE - 0.5
+
+
+def model_grid(model: AffordanceModel, depth: torch.Tensor, kernel: torch.Tensor
+               ) -> np.ndarray:
+    """(h, w): the decoder grid's logits of view ``depth`` (H, W) with one encoded volume."""
+    return model.scores(depth[None], kernels=kernel, upsample=False)[0, 0].numpy()
+
+
 @torch.no_grad()
 def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarray,
                     intr: Intrinsics, grasps: Sequence[Grasp], tsdf: ObjectTSDF,
                     T_world_C: np.ndarray, top: int = 100, clearance: float = 0.005,
                     volumes: torch.Tensor | None = None, chunk: int = 16,
-                    kernels: torch.Tensor | None = None) -> list[Placement]:
+                    kernels: torch.Tensor | None = None, refine_peak: bool = True
+                    ) -> list[Placement]:
     """The ``top`` best placements over ``depths`` (V, H, W) (m) rendered from ``views``
     (V, 4, 4) ``T_world_V``, for ``grasps`` on the object whose TSDF is ``tsdf``, captured by
     the object view at ``T_world_C``; ``volumes`` the grasps' rotated TSDFs and ``kernels``
-    their encodings, if already made.
+    their encodings, if already made; with ``refine_peak``, each position refined within
+    its grid cell (:func:`refined_pixel`).
     Each grasp's TSDF is encoded once; views are scored ``chunk`` at a time."""
     if not grasps:
         return []
@@ -98,10 +141,16 @@ def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarra
         kernels = model.object(vols)
     T_world_O0 = T_world_C @ tsdf.T_cam_O
     inside = tsdf.inside_points()
-    out = []
+    out, grids = [], {}  # the grid of each (view, grasp) map, computed once
     for val, vi, gi, x, y in _top_pixels(model, depths, kernels, top, chunk):
         T_pick = grasps[gi].T_world_G
-        T_place, T_world_O = place_from_pixel((x, y), float(depths[vi, y, x]), intr, views[vi],
+        at: tuple[float, float] = (x, y)
+        if refine_peak and not model.cfg.subpixel:
+            d = torch.as_tensor(depths[vi], dtype=torch.float32)
+            if (vi, gi) not in grids:
+                grids[vi, gi] = model_grid(model, d, kernels[gi:gi + 1])
+            at = refined_pixel(model, d, kernels[gi:gi + 1], (x, y), grids[vi, gi])
+        T_place, T_world_O = place_from_pixel(at, float(depths[vi, y, x]), intr, views[vi],
                                               T_pick, T_world_O0, inside, clearance)
         R_insert = views[vi][:3, :3] @ M_GV.T
         out.append(Placement(val, vi, gi, (x, y), views[vi][:3, 2].copy(),

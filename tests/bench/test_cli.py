@@ -208,3 +208,13 @@ def test_the_scenes_benchmark_shows_progress_with_a_rate(capsys):
     err = capsys.readouterr().err
     assert len(rows) == 2 and "scenes" in err and "2/2" in err
     assert "scene/s" in err or "s/scene" in err
+
+
+def test_bench_train_step_smoke(capsys):
+    assert bench_main(["train-step", "--volumes", "3", "--views", "2", "--resolution", "16"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("one training sample (3 volumes of 16^3, 2 views)")
+    times = [float(x.split(":")[1].split()[0]) for x in lines[1:3]]
+    ratio = float(lines[3].split(":")[1].strip().rstrip("x"))
+    assert lines[1].startswith("  object stride 1") and lines[2].startswith("  object stride 2")
+    assert min(times) > 0 and ratio > 0  # printed to 3 decimals: too coarse to compare here

@@ -170,3 +170,76 @@ def test_normals_are_zero_next_to_pixels_that_see_nothing():
     got = view_normals(depth, 100.0)[0]
     assert torch.all(got[:, 3:-3, 3:8] == 0)  # flat, facing: (0, 0)
     assert torch.all(got[:, :, 8:] == 0)  # within 2 px of nothing, or nothing
+
+
+def _decoder_bias_only(model, bias):
+    """Zero the decoder's last convolution but for its bias: the map is the bias pattern."""
+    last = model.decoder[-1]
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.copy_(torch.as_tensor(bias, dtype=torch.float32))
+
+
+@pytest.mark.parametrize("cell", [0, 5, 10, 15])
+def test_subpixel_decoder_puts_each_channel_on_its_own_pixel_of_the_cell(cell):
+    model = AffordanceModel(AffordanceConfig(subpixel=True)).eval()
+    bias = np.zeros(16)
+    bias[cell] = 1.0
+    _decoder_bias_only(model, bias)
+    with torch.no_grad():
+        s = model.scores(torch.full((1, H, W), 0.6), torch.ones(1, 32, 32, 32))[0, 0]
+    ys, xs = np.nonzero(s.numpy() == 1.0)
+    assert len(ys) == (H // 4) * (W // 4)  # one pixel in every cell
+    assert set(ys % 4) == {cell // 4} and set(xs % 4) == {cell % 4}
+
+
+def test_a_bilinear_maps_argmax_sits_within_half_a_pixel_of_a_grid_node():
+    """Why ``subpixel`` exists: whatever the decoder's grid holds, the upsampled map peaks
+    at a pixel next to a node (u mod 4 in {1, 2}), so placements are 4 px apart."""
+    model = AffordanceModel(AffordanceConfig()).eval()
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(20):
+        corr = torch.randn(1, model.cfg.kernels, H // 4, W // 4, generator=gen)
+        with torch.no_grad():
+            full = model._decode(corr, (H, W))[0, 0]
+        near = (np.arange(W) % 4 >= 1) & (np.arange(W) % 4 <= 2)
+        near_v = (np.arange(H) % 4 >= 1) & (np.arange(H) % 4 <= 2)
+        assert full[near_v][:, near].max() == full.max()  # the border pixels only tie
+
+
+def test_subpixel_grid_maxima_are_the_maps_maxima_per_cell():
+    with torch.random.fork_rng():
+        torch.manual_seed(1)
+        model = AffordanceModel(AffordanceConfig(subpixel=True)).eval()
+    depth = torch.rand(2, H, W) * 0.1 + 0.5
+    tsdfs = torch.rand(3, 32, 32, 32) * 2 - 1
+    with torch.no_grad():
+        full = model.scores(depth, tsdfs)
+        grid = model.scores(depth, tsdfs, upsample=False)
+    assert full.shape == (2, 3, H, W) and grid.shape == (2, 3, H // 4, W // 4)
+    pooled = torch.nn.functional.max_pool2d(full.reshape(6, 1, H, W), 4).reshape(grid.shape)
+    assert torch.equal(pooled, grid)
+
+
+def test_subpixel_model_overfits_a_label_off_the_grid_nodes():
+    """A label at u mod 4 = 0, v mod 4 = 3, where no bilinear map can peak, is learnt to
+    the pixel."""
+    with torch.random.fork_rng():
+        torch.manual_seed(0)
+        model = AffordanceModel(AffordanceConfig(subpixel=True, object_stride=2))
+    depth = torch.full((1, H, W), 0.6)
+    depth[0, 48:72, 68:104] = 0.55
+    tsdf = torch.ones(1, 32, 32, 32)
+    tsdf[0, 12:20, 12:20, 12:20] = -1.0
+    _fit(model, depth, tsdf, [(0, (84, 63))], steps=250)
+    with torch.no_grad():
+        assert _argmax(model.scores(depth, tsdf)[0, 0]) == (84, 63)
+
+
+def test_object_stride_two_gives_the_same_kernel_grid():
+    for r in (32, 48):
+        kernels = [AffordanceModel(AffordanceConfig(tsdf_resolution=r, object_stride=s)).object(
+            torch.zeros(2, r, r, r)) for s in (1, 2)]
+        assert kernels[0].shape == kernels[1].shape == (2, 4, 16, r // 4, r // 4)
+    with pytest.raises(ValueError, match="object_stride must be 1 or 2"):
+        AffordanceConfig(object_stride=3)

@@ -1,6 +1,7 @@
 """The policy's ranking: the map's peak becomes the placement, constraints pick the next."""
 
 import numpy as np
+import pytest
 import torch
 import trimesh
 
@@ -10,8 +11,14 @@ from p2p_models.object.conversion import object_rotation, tsdf_rotation
 from p2p_models.object.grasps import GraspConfig, sample_grasps
 from p2p_models.object.shell import render_shell
 from p2p_models.object.tsdf import rotate_tsdf, shell_tsdf
-from p2p_models.pick2place.affordance import AffordanceModel
-from p2p_models.pick2place.policy import best_feasible, grasp_tsdfs, rank_placements
+from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
+from p2p_models.pick2place.policy import (
+    best_feasible,
+    grasp_tsdfs,
+    parabola_peak,
+    rank_placements,
+    refined_pixel,
+)
 from p2p_models.scene.views import insertion_directions, view_pose
 
 INTR = Intrinsics.from_fov(40, 30, 60.0)
@@ -19,7 +26,9 @@ INTR = Intrinsics.from_fov(40, 30, 60.0)
 
 class PeakModel(AffordanceModel):
     """Scores with known peaks: map (view 1, grasp 2) is highest at (u, v) = (30, 10), and
-    map (view 0, grasp 0) second at (5, 20)."""
+    map (view 0, grasp 0) second at (5, 20); full-resolution maps only (ranked with
+    ``refine_peak=False``: :func:`test_a_bilinear_peak_is_refined_within_its_cell` checks
+    the refinement)."""
 
     offset = 0  # index of the first view passed, when views come in chunks
 
@@ -47,7 +56,8 @@ def _episode():
 
 def test_the_top_placement_is_the_maps_peak_converted():
     tsdf, grasps, cam, views, depths = _episode()
-    ranked = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=5)
+    ranked = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=5,
+                             refine_peak=False)
     best = ranked[0]
     assert (best.view, best.grasp, best.uv) == (1, 2, (30, 10))
     assert np.allclose(best.T_pick, grasps[2].T_world_G)
@@ -60,7 +70,8 @@ def test_the_top_placement_is_the_maps_peak_converted():
 
 def test_constraints_take_the_best_feasible_placement():
     tsdf, grasps, cam, views, depths = _episode()
-    ranked = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=5)
+    ranked = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=5,
+                             refine_peak=False)
     chosen = best_feasible(ranked, lambda p: p.view != 1)
     assert (chosen.view, chosen.grasp, chosen.uv) == (0, 0, (5, 20))
     assert best_feasible(ranked, lambda p: False) is None
@@ -69,7 +80,8 @@ def test_constraints_take_the_best_feasible_placement():
 def test_pixels_without_depth_are_never_placements():
     tsdf, grasps, cam, views, depths = _episode()
     depths[1, 10, 30] = 0.0  # the peak's pixel sees nothing
-    ranked = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=3)
+    ranked = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=3,
+                             refine_peak=False)
     assert (ranked[0].view, ranked[0].uv) == (0, (5, 20))
 
 
@@ -88,8 +100,36 @@ def test_each_grasp_rotates_the_tsdf_by_its_own_rotation():
 
 def test_scoring_views_in_chunks_ranks_as_all_at_once():
     tsdf, grasps, cam, views, depths = _episode()
-    whole = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=2)
+    whole = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=2,
+                             refine_peak=False)
     chunked = rank_placements(PeakModel(), depths, views, INTR, grasps, tsdf, cam, top=2,
-                              chunk=1)
+                              refine_peak=False, chunk=1)
     assert [(p.view, p.grasp, p.uv, p.score) for p in whole] == \
         [(p.view, p.grasp, p.uv, p.score) for p in chunked]
+
+
+class QuadraticGridModel(AffordanceModel):
+    """A decoder grid (30 x 40) that is a paraboloid peaking at row 5.3, column 7.8."""
+
+    def scores(self, depth, tsdfs=None, kernels=None, upsample=True):
+        i, j = np.meshgrid(np.arange(30), np.arange(40), indexing="ij")
+        g = torch.from_numpy(-((i - 5.3) ** 2) - 2.0 * (j - 7.8) ** 2).float()
+        return g[None, None]
+
+
+def test_a_bilinear_peak_is_refined_within_its_cell():
+    """Node (5, 8) is the grid's best; its argmax pixel (33, 21) moves to the paraboloid's
+    peak: u = (7.8 + 0.5) * 4 - 0.5, v = (5.3 + 0.5) * 4 - 0.5."""
+    model = QuadraticGridModel(AffordanceConfig())
+    u, v = refined_pixel(model, torch.zeros(120, 160), torch.zeros(1), (33, 21))
+    assert (u, v) == pytest.approx((32.7, 22.7), abs=1e-4)
+    sub = QuadraticGridModel(AffordanceConfig(subpixel=True))
+    assert refined_pixel(sub, torch.zeros(120, 160), torch.zeros(1), (33, 21)) == (33.0, 21.0)
+
+
+def test_parabola_peak_of_known_triples():
+    assert parabola_peak(1.0, 2.0, 1.0) == 0.0
+    assert parabola_peak(0.0, 1.0, 1.0) == pytest.approx(0.5)
+    assert parabola_peak(-1.0, 0.0, -3.0) == pytest.approx(-0.25)
+    assert parabola_peak(1.0, 1.0, 1.0) == 0.0  # flat: no peak, stay
+    assert parabola_peak(0.0, 0.0, 5.0) == 0.0  # no maximum at the node: stay

@@ -62,4 +62,6 @@ def test_training_builds_its_model_for_the_task_s_volumes_and_views():
     m = cfg.model_config()
     assert m.tsdf_resolution == 48
     assert m.focal_px == pytest.approx(60.0 / np.tan(np.radians(30.0)))  # 120 px, 60 deg
+    assert m.object_stride == 2 and not m.subpixel  # new models; the defaults: old ones
+    assert AffordanceConfig().object_stride == 1
     assert TrainRunConfig(task="shelf", data=("s",), normals=False).model_config().focal_px == 0
