@@ -19,6 +19,7 @@ import argparse
 
 import numpy as np
 
+from p2p_bench.methods.pick2place import trained_candidates
 from p2p_bench.methods.rollout import check_model_fits, decide
 from p2p_bench.methods.trainer import open_training_data
 from p2p_data.assets.object_library import ObjectLibrary
@@ -26,7 +27,7 @@ from p2p_data.geometry import invert_transform, rotation_angle_deg
 from p2p_data.store.episodes import read_arrays
 from p2p_data.tasks.agent_input import from_store
 from p2p_models.checkpoints import load_affordance
-from p2p_models.pick2place.candidates import CandidateConfig, make_candidates
+from p2p_models.pick2place.candidates import make_candidates
 from p2p_models.pick2place.policy import Placement
 
 TASK = "block-insertion"
@@ -58,9 +59,9 @@ def main() -> None:
                     help="place at the map's argmax pixel, not refined within its grid cell")
     args = ap.parse_args()
     a, b = (int(x) for x in args.episodes.split(":"))
-    model, _ = load_affordance(args.checkpoint)
+    model, meta = load_affordance(args.checkpoint)
     store = open_training_data([args.store], TASK, -1).stores[0]
-    cfg, lib, oks = CandidateConfig.for_task(TASK), ObjectLibrary("hull"), []
+    cfg, lib, oks = trained_candidates(TASK, meta["training"]), ObjectLibrary("hull"), []
     for i in range(a, b):
         inp = from_store(store, i, lib)
         c = make_candidates(inp, cfg, np.random.default_rng([inp.seed, 0]))

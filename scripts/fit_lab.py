@@ -24,6 +24,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
 from choice_errors import TASK, _Anywhere, errors
@@ -74,7 +75,11 @@ def main() -> None:
     ap.add_argument("store")
     ap.add_argument("--train", type=int, default=10)
     ap.add_argument("--proxy", default="50:60", help="a:b, episodes not trained on")
+    ap.add_argument("--ood", default="", help="a store of other demonstrations to score too "
+                    "(e.g. OOD test episodes: p2p-gen --setting ood --split test)")
+    ap.add_argument("--ood-episodes", default="0:10", help="a:b, the --ood store's episodes")
     ap.add_argument("--evals", default="300", help="comma-separated step counts")
+    ap.add_argument("--save", default="", help="write the model's state dict here at the end")
     ap.add_argument("--model", default="{}", help="AffordanceConfig fields, JSON")
     args = ap.parse_args()
     cfg = TrainRunConfig(task=TASK, data=(args.store,))
@@ -82,6 +87,10 @@ def main() -> None:
     a, b = (int(x) for x in args.proxy.split(":"))
     train, proxy = load(store, range(args.train), cfg), load(store, range(a, b), cfg)
     samples = [s for e in train for s in e["samples"]]
+    other = []
+    if args.ood:
+        a, b = (int(x) for x in args.ood_episodes.split(":"))
+        other = load(open_training_data([args.ood], TASK, -1).stores[0], range(a, b), cfg)
     mcfg = replace(AffordanceConfig(**json.loads(args.model)),
                    tsdf_resolution=cfg.candidates().tsdf.resolution)
     model = seeded(0, lambda: AffordanceModel(mcfg))
@@ -96,6 +105,10 @@ def main() -> None:
               f"{done / (time.time() - start):.2f} steps/s", flush=True)
         score(model, train, cfg, f"train@{done}")
         score(model, proxy, cfg, f"proxy@{done}")
+        if other:
+            score(model, other, cfg, f"ood@{done}")
+    if args.save:
+        torch.save({"config": mcfg, "state": model.state_dict()}, args.save)
 
 
 if __name__ == "__main__":

@@ -110,7 +110,8 @@ def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool
         bar.set_postfix(success=f"{sum(x['success'] for x in rows)}/{len(rows)}")
     write_rows(out, rows, {"eval": to_dict(cfg),
                            "checkpoint": None if checkpoint is None else str(checkpoint),
-                           "candidates": to_dict(CandidateConfig.for_task(cfg.task)),
+                           "candidates": ckpt.get("candidates",
+                                                  to_dict(CandidateConfig.for_task(cfg.task))),
                            "package_version": package_version()})
     return rows
 

@@ -296,6 +296,14 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
     return metrics
 
 
+def trained_candidates(task: str, training: dict[str, Any]) -> CandidateConfig:
+    """The task's candidates as a checkpoint's ``training`` record says it was trained
+    with them: one from before views could hide the support
+    (:attr:`CandidateConfig.hide_support`) saw it."""
+    saved = training.get("candidates") or {}
+    return CandidateConfig.for_task(task, hide_support=bool(saved.get("hide_support", False)))
+
+
 def _fmt(x: float | None) -> str:
     return "-" if x is None else f"{x:.3f}"
 
@@ -333,7 +341,8 @@ class Pick2Place(Method):
 
     def decider(self, task: str, checkpoint: Path | None) -> tuple[Decider, dict[str, Any]]:
         model, ckpt = load_affordance(need_checkpoint(self.name, checkpoint))
-        return model_decider(model, CandidateConfig.for_task(task)), ckpt
+        cand = trained_candidates(task, ckpt["training"])
+        return model_decider(model, cand), {**ckpt, "candidates": to_dict(cand)}
 
     def describe(self, m: dict[str, Any], out: Path) -> str:
         stop = m["stop"]

@@ -27,6 +27,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
+from p2p_bench.methods.pick2place import trained_candidates
 from p2p_bench.methods.rollout import Rollout, model_decider, rollout
 from p2p_bench.methods.trainer import read_heldout_log, read_loss_log
 from p2p_bench.tables.paper import (
@@ -130,10 +131,13 @@ class AffordanceRow:
 
 
 def affordance_rows(model: AffordanceModel, task: str, setting: str, episodes: int,
-                    n_views: int = 4) -> list[AffordanceRow]:
-    """The first ``episodes`` test episodes decided by ``model``, with their maps."""
+                    n_views: int = 4, candidates: CandidateConfig | None = None
+                    ) -> list[AffordanceRow]:
+    """The first ``episodes`` test episodes decided by ``model`` with ``candidates``
+    (default: the task's), with their maps."""
     task_cfg = GenConfig(task=task, n=1, split="test", setting=setting).task_config()
-    decider, lib = model_decider(model, CandidateConfig.for_task(task)), ObjectLibrary("hull")
+    cand = candidates or CandidateConfig.for_task(task)
+    decider, lib = model_decider(model, cand), ObjectLibrary("hull")
     rows = []
     for e in range(episodes):
         r = rollout(decider, task, task_cfg, episode_seed(0, task, "test", e), lib)
@@ -182,9 +186,10 @@ def draw_affordance_sheet(rows: list[AffordanceRow], title: str, path: Path,
 
 
 def affordance_sheet(model: AffordanceModel, task: str, setting: str, episodes: int,
-                     path: Path, n_views: int = 4) -> Path:
+                     path: Path, n_views: int = 4, candidates: CandidateConfig | None = None
+                     ) -> Path:
     """Draw ``episodes`` test episodes' affordance maps (module docstring) to ``path``."""
-    rows = affordance_rows(model, task, setting, episodes, n_views)
+    rows = affordance_rows(model, task, setting, episodes, n_views, candidates)
     draw_affordance_sheet(rows, f"{task} {setting} test episodes", path, n_views)
     return Path(path)
 
@@ -251,7 +256,8 @@ def draw_figures(cells: list[Cell], runs: Path, out: Path, episodes: int = 2) ->
     for table, setting in (("block-insertion", "id"), ("shelf", "full")):
         ckpt = pick2place_checkpoint(Path(runs), table)
         if ckpt is not None:
-            model, _ = load_affordance(ckpt)
+            model, meta = load_affordance(ckpt)
             files.append(affordance_sheet(model, table, setting, episodes,
-                                          out / f"affordance_{table}.png"))
+                                          out / f"affordance_{table}.png",
+                                          candidates=trained_candidates(table, meta["training"])))
     return files

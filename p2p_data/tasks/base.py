@@ -106,6 +106,10 @@ class Task(ABC):
     clearances ask (block insertion's 3 mm slot: 4 mm voxels) and as wide as its largest
     object. Placement views are rendered so that a pixel spans one voxel at their target:
     the object's kernel and the scene then share one scale."""
+    views_hide_support: bool = False
+    """An agent's placement views leave out the support surface (the table under block
+    insertion's floating fixture: its look at a fixture's slot then does not change with
+    the fixture's tilt)."""
     test_sets: tuple[str, ...] = ()
     """Object sets the task's test episodes can draw from (the first is the default);
     empty for a task with fixed objects."""

@@ -48,13 +48,21 @@ from p2p_models.object.suction_grasps import SuctionGraspConfig, sample_suction_
 from p2p_models.object.tsdf import ObjectTSDF, TSDFConfig, shell_tsdf
 from p2p_models.pick2place.policy import grasp_tsdfs
 from p2p_models.scene.representation import SceneRepresentation, TSDFScene
-from p2p_models.scene.views import insertion_directions, view_pose
+from p2p_models.scene.views import hide_below, insertion_directions, view_pose
 
 PATCH_DISTANCE = 1.5
 """Metres back along ``-d`` of the narrow seating view (rays within 3 degrees of ``d``)."""
 PATCH_SIZE = 0.24
 """Width (m) the seating view covers at the placement (the largest object is 0.2 m)."""
 PATCH_PIXELS = 96
+SUPPORT_MARGIN = 0.005
+"""Metres above the support below which a view hiding the support shows nothing."""
+
+
+def _view_depth(scene: SceneRepresentation, intr: Intrinsics, T_world_V: np.ndarray,
+                floor_z: float | None) -> np.ndarray:
+    depth = scene.render_depth(intr, T_world_V).astype(np.float32)
+    return depth if floor_z is None else hide_below(depth, intr, T_world_V, floor_z)
 
 
 @dataclass(frozen=True)
@@ -119,6 +127,9 @@ class CandidateConfig:
     press: float = 0.0
     """How far (m) past the expected contact the placement goes (the task's
     :attr:`p2p_data.tasks.base.Task.press`: its guarded insertion stops at the real one)."""
+    hide_support: bool = False
+    """Placement views leave out the support surface, everything below ``SUPPORT_MARGIN``
+    above it (module docstring, step 4); the seating view still sees it."""
 
     def __post_init__(self) -> None:
         check_shell(self.shell, self.shell_checkpoint)
@@ -138,7 +149,8 @@ class CandidateConfig:
         return replace(cls(DirectionPrior(c.axis, c.half_angle_deg, c.n, c.max_z),
                            refine=RefineConfig(rounds=c.refine_rounds, max_z=c.max_z),
                            tsdf=TSDFConfig(resolution=res, voxel_size=voxel),
-                           press=spec.press), **changes)
+                           press=spec.press, hide_support=spec.views_hide_support),
+                       **changes)
 
     def distance(self, intr: Intrinsics) -> float:
         """The views' distance (m) behind their target for views of intrinsics ``intr``."""
@@ -168,6 +180,14 @@ class Candidates:
     view_distance: float
     press: float = 0.0
     """How far (m) past the expected contact placements go (:attr:`CandidateConfig.press`)."""
+    floor_z: float | None = None
+    """Views show nothing below this world height (m); None: everything
+    (:attr:`CandidateConfig.hide_support`)."""
+
+    def view_depth(self, T_world_V: np.ndarray) -> np.ndarray:
+        """(H, W) float32 depth (m) of a placement view at ``T_world_V``, 0 = nothing (and
+        nothing below :attr:`floor_z`)."""
+        return _view_depth(self.scene, self.intrinsics, T_world_V, self.floor_z)
 
     @property
     def T_world_C(self) -> np.ndarray:
@@ -176,7 +196,7 @@ class Candidates:
     def render(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(T_world_V, depth (H, W))`` of one more view, along ``d``."""
         T = view_pose(self.view_target, d, self.view_distance)
-        return T, self.scene.render_depth(self.intrinsics, T)
+        return T, self.view_depth(T)
 
     def render_patch(self, centre: np.ndarray, d: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, Intrinsics]:
@@ -231,6 +251,7 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     intr = inp.captures.intrinsics
     distance = cfg.distance(intr)
     views = np.stack([view_pose(inp.view_target, d, distance) for d in dirs])
-    depths = np.stack([scene.render_depth(intr, T) for T in views]).astype(np.float32)
+    floor = inp.support_z + SUPPORT_MARGIN if cfg.hide_support else None
+    depths = np.stack([_view_depth(scene, intr, T, floor) for T in views])
     return Candidates(shell, tsdf, grasps, volumes, scene, intr, dirs, views, depths,
-                      np.asarray(inp.view_target, float), distance, cfg.press)
+                      np.asarray(inp.view_target, float), distance, cfg.press, floor)

@@ -48,7 +48,7 @@ def refine(c: Candidates, scorer: ViewScorer, cfg: RefineConfig
         if len(new) == 0:
             break
         T = np.stack([view_pose(c.view_target, d, c.view_distance) for d in new])
-        D = np.stack([c.scene.render_depth(c.intrinsics, t) for t in T]).astype(np.float32)
+        D = np.stack([c.view_depth(t) for t in T])
         dirs.append(new), views.append(T), depths.append(D)
         scores.append(np.asarray(scorer(D, T), float))
         step /= 2

@@ -11,6 +11,10 @@ placement position (:func:`p2p_models.object.conversion.place_from_pixel`).
 Directions: :func:`insertion_directions` gives ``n`` of them, deterministic by default (a
 Fibonacci spiral covering the cone evenly, the axis first) or uniform in the cone from a
 Generator.
+
+Hiding the support (:func:`hide_below`): a view may leave out everything below a height,
+e.g. the table under a floating fixture, so that a view along the fixture's slot normal
+shows the same thing at every tilt of the fixture.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from p2p_data.camera import Intrinsics
 from p2p_data.geometry import make_transform
 from p2p_models.object.conversion import view_rotation
 
@@ -72,3 +77,16 @@ def ring_directions(d: Sequence[float], angle_deg: float, n: int,
     t, phi = np.radians(angle_deg), np.arange(n) * 2 * np.pi / n
     out = np.cos(t) * a + np.sin(t) * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
     return out if max_z is None else out[out[:, 2] <= max_z + 1e-12]
+
+
+def hide_below(depth: np.ndarray, intr: Intrinsics, T_world_V: np.ndarray,
+               z_min: float) -> np.ndarray:
+    """``depth`` (H, W) (m) with every pixel whose scene point lies below world height
+    ``z_min`` (m) set to 0 (nothing seen); the view's pose ``T_world_V`` and intrinsics
+    place the points."""
+    h, w = depth.shape
+    v, u = np.mgrid[0:h, 0:w]
+    rays_z = (T_world_V[2, 0] * (u - intr.cx) / intr.fx + T_world_V[2, 1] * (v - intr.cy)
+              / intr.fy + T_world_V[2, 2])
+    z = T_world_V[2, 3] + depth * rays_z
+    return np.where((depth > 0) & (z < z_min), 0.0, depth).astype(depth.dtype)

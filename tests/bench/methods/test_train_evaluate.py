@@ -8,10 +8,12 @@ import pytest
 
 from p2p_bench.cli.main import main as bench_main
 from p2p_bench.methods.evaluation import COLUMNS, wilson
+from p2p_bench.methods.pick2place import trained_candidates
 from p2p_data.cli.gen import main as gen_main
 from p2p_data.seeding import episode_seed
 from p2p_data.store.episodes import open_store
 from p2p_models.checkpoints import load_affordance
+from p2p_models.pick2place.candidates import CandidateConfig
 
 
 def test_wilson_interval_known_values():
@@ -44,6 +46,7 @@ def test_train_then_evaluate_block_insertion(demos, tmp_path, capsys):
     assert meta["datasets"][0].episodes == 3
     cand = meta["training"]["candidates"]
     assert cand["directions"]["n"] == 128 and cand["refine"]["rounds"] == 4
+    assert cand["hide_support"] is True  # block insertion's views leave the table out
     assert meta["training"]["plateau"]["max_steps"] == 2
     assert meta["metrics"]["stop"]["stopped"] == "max_steps"  # 2 steps: no plateau yet
 
@@ -61,6 +64,18 @@ def test_train_then_evaluate_block_insertion(demos, tmp_path, capsys):
     assert r["success"] in ("0", "1") and float(r["decision_s"]) > 0
     saved = json.loads(rows_csv.with_suffix(".json").read_text())
     assert saved["eval"]["episodes"] == 1 and saved["checkpoint"] == str(ckpt)
+    assert saved["candidates"]["hide_support"] is True
+
+
+def test_a_checkpoint_is_decided_with_the_views_it_was_trained_on():
+    assert trained_candidates("block-insertion", {"candidates": {"hide_support": True}}
+                              ).hide_support
+    # trained before views could hide the support: it saw the table
+    assert not trained_candidates("block-insertion", {"candidates": {"press": 0.0}}
+                                  ).hide_support
+    assert not trained_candidates("block-insertion", {}).hide_support
+    assert not CandidateConfig.for_task("shelf").hide_support
+    assert CandidateConfig.for_task("block-insertion").hide_support
 
 
 @pytest.mark.parametrize("method", ["oracle", "oracle-choice"])

@@ -51,13 +51,14 @@ def test_two_processes_train_the_same_model_as_one(demos, tmp_path, capsys):
     # (the summation order differs between one batch of 2 and two all-reduced batches of 1,
     # and between CPUs' kernels), so compare the updates against a yardstick: DDP's update must
     # be far closer to one process's than the update from another batch (one sample per step).
-    # Measured: DDP 0.2% here and 2.0% on the CI machine; the other batch 36%
+    # Measured: DDP 0.2% here and 2.0% on the CI machine; the other batch 36% (18% since
+    # block insertion's views leave the table out)
     half = tmp_path / "half.pt"
     assert bench_main(_train(demos, half, batch=1)) == 0
     u1, u2, uh = (_update(p) for p in (one, two, half))
     ddp, other = ((u1 - u).norm() / u1.norm() for u in (u2, uh))
     assert ddp < 0.08, f"DDP update differs by {ddp:.1%} from one process's"
-    assert other > 0.2 and ddp < other / 4, (ddp, other)
+    assert other > 0.1 and ddp < other / 4, (ddp, other)
 
 
 def _update(path):

@@ -12,7 +12,7 @@ from p2p_data.sim.gripper import insertion_rotation
 from p2p_models.pick2place.candidates import Candidates, RefineConfig
 from p2p_models.pick2place.ground_truth import GoalScorer
 from p2p_models.pick2place.refinement import refine, top_views
-from p2p_models.scene.views import insertion_directions, view_pose
+from p2p_models.scene.views import hide_below, insertion_directions, view_pose
 
 INTR = Intrinsics.from_fov(80, 60, 60.0)
 DOWN = np.diag([1.0, -1.0, -1.0])
@@ -96,3 +96,29 @@ def test_ground_truth_picks_the_known_good_grasp_and_pixel():
     expect = (INTR.fx * p[0] / p[2] + INTR.cx, INTR.fy * p[1] / p[2] + INTR.cy)
     assert np.abs(np.array(best.uv) - expect).max() <= 0.5 + 1e-9
     assert best.error < 0.5 / INTR.fx * 0.4 * np.sqrt(2) / 0.003 + 1e-6  # only the pixel grid
+
+
+def test_hide_below_blanks_exactly_the_pixels_whose_scene_point_is_too_low():
+    scene = PlaneScene((0.5, 0.2, 0.15), np.array([0.0, np.sin(1.2), np.cos(1.2)]))
+    T = view_pose((0.5, 0.2, 0.15), np.array([0.3, -0.8, -0.5]), 0.4)
+    depth = scene.render_depth(INTR, T)
+    u, v = np.meshgrid(np.arange(INTR.width), np.arange(INTR.height))
+    rays = np.stack([(u - INTR.cx) / INTR.fx, (v - INTR.cy) / INTR.fy, np.ones_like(u)], -1)
+    z = (depth[..., None] * rays) @ T[2, :3] + T[2, 3]  # each pixel's point's world height
+    low = (depth > 0) & (z < 0.15)
+    assert 0 < low.sum() < (depth > 0).sum()
+    out = hide_below(depth, INTR, T, 0.15)
+    np.testing.assert_array_equal(out == 0, (depth == 0) | low)
+    np.testing.assert_array_equal(out[~low], depth[~low])
+
+
+def test_views_of_candidates_with_a_floor_never_show_what_lies_below_it():
+    table = PlaneScene((0.0, 0.0, 0.0), (0.0, 0.0, 1.0))
+    c = _candidates(table, insertion_directions((0.0, 0.0, -1.0), 60.0, 8))
+    assert (c.depths > 0).all(axis=(1, 2)).all()  # without a floor: the table everywhere
+    floored = replace(c, floor_z=0.005)
+    floored = replace(floored, depths=np.stack([floored.view_depth(T) for T in c.views]))
+    refined, _ = refine(floored, lambda D, T: -np.arange(len(D)), RefineConfig(rounds=2))
+    assert len(refined.depths) == 8 + RefineConfig(rounds=2).extra_views
+    assert not refined.depths.any()  # the coarse views and the refinement's new ones
+    assert not floored.render(np.array([0.0, 0.0, -1.0]))[1].any()
