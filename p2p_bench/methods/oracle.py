@@ -15,7 +15,7 @@ from typing import Any
 
 from p2p_bench.methods.base import Method, TrainRequest
 from p2p_bench.methods.rollout import Decider, demonstrator_decider, oracle_choice_decider
-from p2p_data.config import require
+from p2p_data.config import require, to_dict
 from p2p_data.tasks import Task, get_task
 from p2p_models.pick2place.candidates import CandidateConfig
 
@@ -48,7 +48,7 @@ class OracleChoice(_Untrained):
     def decider(self, task: str, checkpoint: Path | None) -> tuple[Decider, dict[str, Any]]:
         cfg = CandidateConfig.for_task(task)
         return oracle_choice_decider(cfg), {"training": {}, "seeds": {},
-                                            "candidates": {"refine_rounds": cfg.refine.rounds}}
+                                            "candidates": to_dict(cfg)}
 
     def check_task(self, task: str) -> None:
         goal = "target/T_world_goal" in {s.name for s in get_task(task).target_specs()}

@@ -88,6 +88,9 @@ def test_the_oracles_reach_the_goal(method, tmp_path, capsys):
     rows = list(csv.DictReader(rows_csv.open()))
     assert [r["method"] for r in rows] == [method, method]
     assert [r["success"] for r in rows] == ["1", "1"], [r["reason"] for r in rows]
+    if method == "oracle-choice":  # the candidates it chose among, as Pick2Place's
+        cand = json.loads(rows_csv.with_suffix(".json").read_text())["candidates"]
+        assert cand["hide_support"] is True and cand["refine"]["rounds"] == 4
 
 
 def test_shelf_trial_and_error_online(tmp_path, capsys):
