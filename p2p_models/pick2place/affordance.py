@@ -201,16 +201,23 @@ class AffordanceModel(nn.Module):
         logits = self._decode(corr.reshape(v * o, m, *corr.shape[-2:]), (h, w), upsample)
         return logits.view(v, o, *logits.shape[-2:])
 
+    def upsample(self, grid: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+        """(..., h, w) decoder grid (``scores(..., upsample=False)`` of a model without
+        ``subpixel``) -> (..., H, W) (``size``): the map ``scores`` returns."""
+        require(not self.cfg.subpixel, "a subpixel model's grid keeps a cell's best pixel "
+                "only; take its map from scores(upsample=True)")
+        lead = grid.shape[:-2]
+        flat = grid.reshape(-1, 1, *grid.shape[-2:])
+        up = nn.functional.interpolate(flat, size=size, mode="bilinear", align_corners=False)
+        return up.reshape(*lead, *size)
+
     def _decode(self, corr: torch.Tensor, size: tuple[int, int], upsample: bool = True
                 ) -> torch.Tensor:
         """(N, M, h, w) correlations -> (N, 1, H, W) logits (``size``), or (N, 1, h, w):
         each grid cell's highest (``subpixel``: over its 4 x 4 pixels)."""
         logits = self.decoder(corr)
         if not self.cfg.subpixel:
-            if not upsample:
-                return logits
-            return nn.functional.interpolate(logits, size=size, mode="bilinear",
-                                             align_corners=False)
+            return logits if not upsample else self.upsample(logits, size)
         if not upsample:
             return logits.amax(dim=1, keepdim=True)
         # the grid is ceil(H / 4) x ceil(W / 4) (two stride-2 convolutions): crop the rest

@@ -66,13 +66,31 @@ def grasp_tsdfs(tsdf: ObjectTSDF, grasps: Sequence[Grasp], R_world_C: np.ndarray
                        torch.from_numpy(rots).float())
 
 
+Grids = dict[tuple[int, int], np.ndarray]
+"""The decoder grid (h, w) of each (view, grasp) map that a top pixel lies on."""
+
+
+def _chunk_maps(model: AffordanceModel, d: torch.Tensor, kernels: torch.Tensor,
+                with_grid: bool) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """(V, K, H, W) maps of views ``d`` (V, H, W) and, ``with_grid`` (a model without
+    ``subpixel``), the (V, K, h, w) grids they are upsampled from (each view encoded once
+    for both)."""
+    if not with_grid:
+        return model.scores(d, kernels=kernels), None
+    grid = model.scores(d, kernels=kernels, upsample=False)
+    return model.upsample(grid, tuple(d.shape[-2:])), grid
+
+
 def _top_pixels(model: AffordanceModel, depths: np.ndarray, kernels: torch.Tensor, top: int,
-                chunk: int) -> list[tuple[float, int, int, int, int]]:
-    """The ``top`` best (logit, view, grasp, u, v) over all maps, ``chunk`` views at a time."""
+                chunk: int, with_grids: bool
+                ) -> tuple[list[tuple[float, int, int, int, int]], Grids]:
+    """The ``top`` best (logit, view, grasp, u, v) over all maps, ``chunk`` views at a
+    time, and, ``with_grids``, the grids of their maps (:func:`_chunk_maps`)."""
     best: list[tuple[float, int, int, int, int]] = []
+    grids: Grids = {}
     for v0 in range(0, len(depths), chunk):
         d = torch.as_tensor(depths[v0:v0 + chunk], dtype=torch.float32)
-        scores = model.scores(d, kernels=kernels)
+        scores, grid = _chunk_maps(model, d, kernels, with_grids)
         scores = torch.where((d > 0)[:, None], scores, torch.full_like(scores, -torch.inf))
         vals, idx = torch.topk(scores.flatten(), min(top, scores.numel()))
         _, k_n, h, w = scores.shape
@@ -83,7 +101,10 @@ def _top_pixels(model: AffordanceModel, depths: np.ndarray, kernels: torch.Tenso
             gi, pix = divmod(rest, h * w)
             y, x = divmod(pix, w)
             best.append((val, v0 + vi, gi, x, y))
-    return sorted(best, key=lambda t: -t[0])[:top]
+            if grid is not None:
+                grids.setdefault((v0 + vi, gi), grid[vi, gi].numpy())
+    best = sorted(best, key=lambda t: -t[0])[:top]
+    return best, {k: g for k, g in grids.items() if any(k == (b[1], b[2]) for b in best)}
 
 
 def parabola_peak(left: float, mid: float, right: float) -> float:
@@ -132,7 +153,8 @@ def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarra
     the object view at ``T_world_C``; ``volumes`` the grasps' rotated TSDFs and ``kernels``
     their encodings, if already made; with ``refine_peak``, each position refined within
     its grid cell (:func:`refined_pixel`).
-    Each grasp's TSDF is encoded once; views are scored ``chunk`` at a time."""
+    Each grasp's TSDF is encoded once; views are scored ``chunk`` at a time, each encoded
+    once (its maps' grids kept for the refinement)."""
     if not grasps:
         return []
     if kernels is None:
@@ -141,14 +163,14 @@ def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarra
         kernels = model.object(vols)
     T_world_O0 = T_world_C @ tsdf.T_cam_O
     inside = tsdf.inside_points()
-    out, grids = [], {}  # the grid of each (view, grasp) map, computed once
-    for val, vi, gi, x, y in _top_pixels(model, depths, kernels, top, chunk):
+    out = []
+    refine = refine_peak and not model.cfg.subpixel
+    best, grids = _top_pixels(model, depths, kernels, top, chunk, refine)
+    for val, vi, gi, x, y in best:
         T_pick = grasps[gi].T_world_G
         at: tuple[float, float] = (x, y)
-        if refine_peak and not model.cfg.subpixel:
+        if refine:
             d = torch.as_tensor(depths[vi], dtype=torch.float32)
-            if (vi, gi) not in grids:
-                grids[vi, gi] = model_grid(model, d, kernels[gi:gi + 1])
             at = refined_pixel(model, d, kernels[gi:gi + 1], (x, y), grids[vi, gi])
         T_place, T_world_O = place_from_pixel(at, float(depths[vi, y, x]), intr, views[vi],
                                               T_pick, T_world_O0, inside, clearance)

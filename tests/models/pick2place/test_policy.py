@@ -7,7 +7,7 @@ import trimesh
 
 from p2p_data.camera import Intrinsics, look_at
 from p2p_data.sim.gripper import insertion_rotation
-from p2p_models.object.conversion import object_rotation, tsdf_rotation
+from p2p_models.object.conversion import object_rotation, place_from_pixel, tsdf_rotation
 from p2p_models.object.grasps import GraspConfig, sample_grasps
 from p2p_models.object.shell import render_shell
 from p2p_models.object.tsdf import rotate_tsdf, shell_tsdf
@@ -133,3 +133,33 @@ def test_parabola_peak_of_known_triples():
     assert parabola_peak(-1.0, 0.0, -3.0) == pytest.approx(-0.25)
     assert parabola_peak(1.0, 1.0, 1.0) == 0.0  # flat: no peak, stay
     assert parabola_peak(0.0, 0.0, 5.0) == 0.0  # no maximum at the node: stay
+
+
+
+def test_refined_positions_use_the_grids_the_ranking_scored():
+    """A real (untrained) model: each grid upsamples to its map, and each placement is
+    made at the position :func:`refined_pixel` gives from a fresh encoding of its view."""
+    torch.manual_seed(0)
+    model = AffordanceModel(AffordanceConfig(tsdf_resolution=16, view_channels=4,
+                                             kernels=2)).eval()
+    tsdf, grasps, cam, views, _ = _episode()
+    depths = (0.5 + 0.1 * np.random.default_rng(0).random((3, 32, 40))).astype(np.float32)
+    with torch.no_grad():
+        kernels = model.object(torch.rand(len(grasps), 16, 16, 16) * 2 - 1)
+        d = torch.from_numpy(depths)
+        grid = model.scores(d, kernels=kernels, upsample=False)
+        assert torch.equal(model.upsample(grid, (32, 40)), model.scores(d, kernels=kernels))
+        ranked = rank_placements(model, depths, views, INTR, grasps, tsdf, cam, top=6,
+                                 kernels=kernels, chunk=2)
+        plain = rank_placements(model, depths, views, INTR, grasps, tsdf, cam, top=6,
+                                kernels=kernels, chunk=2, refine_peak=False)
+        assert [(p.view, p.grasp, p.uv) for p in ranked] == \
+            [(p.view, p.grasp, p.uv) for p in plain]
+        for p in ranked:
+            at = refined_pixel(model, d[p.view], kernels[p.grasp:p.grasp + 1], p.uv)
+            T_place, _ = place_from_pixel(at, float(depths[p.view, p.uv[1], p.uv[0]]), INTR,
+                                          views[p.view], p.T_pick, cam @ tsdf.T_cam_O,
+                                          tsdf.inside_points(), 0.005)
+            assert np.allclose(T_place, p.T_place, atol=1e-9)
+    moved = [not np.allclose(a.T_place, b.T_place) for a, b in zip(ranked, plain, strict=True)]
+    assert any(moved)  # the refinement did move some of them
