@@ -11,7 +11,8 @@ rung, before a full ``p2p-bench train`` / ``evaluate``::
     python scripts/fit_lab.py /tmp/block-train --evals 300 --model '{"focal_px": 103.923}'
 
 (``--model``: AffordanceConfig fields as JSON; the object volume's resolution is the
-task's.)
+task's; ``--candidates``: CandidateConfig fields changed from the task's, JSON, e.g.
+``'{"view_on_content": true}'``.)
 """
 
 from __future__ import annotations
@@ -38,7 +39,14 @@ from p2p_data.store.episodes import read_arrays
 from p2p_data.tasks.agent_input import from_store
 from p2p_models.pick2place import training as T
 from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
-from p2p_models.pick2place.candidates import make_candidates
+from p2p_models.pick2place.candidates import CandidateConfig, make_candidates
+
+CANDIDATES: dict = {}
+"""CandidateConfig fields changed from the task's (``--candidates``)."""
+
+
+def candidates() -> CandidateConfig:
+    return CandidateConfig.for_task(TASK, **CANDIDATES)
 
 
 def load(store, idxs, cfg):
@@ -46,7 +54,7 @@ def load(store, idxs, cfg):
     lib, out = ObjectLibrary("hull"), []
     for i in idxs:
         inp = from_store(store, i, lib)
-        c = make_candidates(inp, cfg.candidates(), np.random.default_rng([inp.seed, DATA_STREAM]))
+        c = make_candidates(inp, candidates(), np.random.default_rng([inp.seed, DATA_STREAM]))
         a = read_arrays(store, i, [k for k in store.arrays if k.startswith("attempts/")])
         T0 = inp.truth.T_world_object0
         samples = _demo_samples(c, a, T0, cfg, np.random.default_rng([cfg.seed, i, DATA_STREAM]))
@@ -61,7 +69,7 @@ def score(model, episodes, cfg, tag):
     errs = []
     for e in episodes:
         p, _, _ = decide(model, e["c"], _Anywhere(), np.random.default_rng(0),
-                         refine_cfg=cfg.candidates().refine)
+                         refine_cfg=candidates().refine)
         errs.append(errors(p, e["goal"], e["d"]) if p else {"dir": 180, "rot": 180, "lat": 1e3})
     ok = sum(r["rot"] <= 4 and r["lat"] <= 3 for r in errs)
     med = {k: float(np.median([r[k] for r in errs])) for k in ("dir", "rot", "lat")}
@@ -81,7 +89,9 @@ def main() -> None:
     ap.add_argument("--evals", default="300", help="comma-separated step counts")
     ap.add_argument("--save", default="", help="write the model's state dict here at the end")
     ap.add_argument("--model", default="{}", help="AffordanceConfig fields, JSON")
+    ap.add_argument("--candidates", default="{}", help="CandidateConfig fields, JSON")
     args = ap.parse_args()
+    CANDIDATES.update(json.loads(args.candidates))
     cfg = TrainRunConfig(task=TASK, data=(args.store,))
     store = open_training_data([args.store], TASK, -1).stores[0]
     a, b = (int(x) for x in args.proxy.split(":"))

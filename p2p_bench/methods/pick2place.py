@@ -299,9 +299,11 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
 def trained_candidates(task: str, training: dict[str, Any]) -> CandidateConfig:
     """The task's candidates as a checkpoint's ``training`` record says it was trained
     with them: one from before views could hide the support
-    (:attr:`CandidateConfig.hide_support`) saw it."""
+    (:attr:`CandidateConfig.hide_support`) saw it, one from before they could look at the
+    content (:attr:`CandidateConfig.view_on_content`) looked at the task's target."""
     saved = training.get("candidates") or {}
-    return CandidateConfig.for_task(task, hide_support=bool(saved.get("hide_support", False)))
+    return CandidateConfig.for_task(task, hide_support=bool(saved.get("hide_support", False)),
+                                    view_on_content=bool(saved.get("view_on_content", False)))
 
 
 def _fmt(x: float | None) -> str:

@@ -110,6 +110,10 @@ class Task(ABC):
     """An agent's placement views leave out the support surface (the table under block
     insertion's floating fixture: its look at a fixture's slot then does not change with
     the fixture's tilt)."""
+    views_on_content: bool = False
+    """An agent's placement views look at what the captures see above the support away from
+    the object (block insertion: the fixture), not at :meth:`view_target`, so it appears at
+    the object kernel's scale in every view."""
     test_sets: tuple[str, ...] = ()
     """Object sets the task's test episodes can draw from (the first is the default);
     empty for a task with fixed objects."""

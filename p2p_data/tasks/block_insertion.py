@@ -323,6 +323,7 @@ class BlockInsertion(Task):
     learns_from_demos = True
     directions = DirectionCone((0.0, 0.0, -1.0), 88.0, 128, refine_rounds=4)
     views_hide_support = True
+    views_on_content = True
     top_down = TopDownBounds((0.25, 0.75), (-0.5, 0.5), (0.0, 0.3), 0.003125)
     press = 0.03
     object_volume = (48, 0.004)

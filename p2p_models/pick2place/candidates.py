@@ -26,7 +26,12 @@ From an :class:`p2p_data.tasks.agent_input.AgentInput`:
    pixel spans one voxel at the target: the object encoder and the view encoder both
    downsample by 4, so the object's kernel then has the scene's scale and the
    cross-correlation matches shapes at their true size (with 8 mm voxels seen from 0.4 m,
-   the kernel drew the object at half the scene's scale).
+   the kernel drew the object at half the scene's scale). That scale holds at the target
+   only: with ``view_on_content`` the views look at the captured content above the support
+   away from the object (:func:`p2p_models.scene.views.content_centre`; block insertion:
+   the fixture) rather than the task's fixed target, so the content is ``view_distance``
+   m from every camera (block insertion's slot 0.395-0.408 m, against 0.26-0.53 m from a
+   fixed target 0.416 m back).
 """
 
 from __future__ import annotations
@@ -48,7 +53,7 @@ from p2p_models.object.suction_grasps import SuctionGraspConfig, sample_suction_
 from p2p_models.object.tsdf import ObjectTSDF, TSDFConfig, shell_tsdf
 from p2p_models.pick2place.policy import grasp_tsdfs
 from p2p_models.scene.representation import SceneRepresentation, TSDFScene
-from p2p_models.scene.views import hide_below, insertion_directions, view_pose
+from p2p_models.scene.views import content_centre, hide_below, insertion_directions, view_pose
 
 PATCH_DISTANCE = 1.5
 """Metres back along ``-d`` of the narrow seating view (rays within 3 degrees of ``d``)."""
@@ -130,6 +135,10 @@ class CandidateConfig:
     hide_support: bool = False
     """Placement views leave out the support surface, everything below ``SUPPORT_MARGIN``
     above it (module docstring, step 4); the seating view still sees it."""
+    view_on_content: bool = False
+    """Views look at the captured content above the support away from the object
+    (:func:`p2p_models.scene.views.content_centre`), not at the task's view target, so the
+    content sits ``view_distance`` m from every view's camera (module docstring, step 4)."""
 
     def __post_init__(self) -> None:
         check_shell(self.shell, self.shell_checkpoint)
@@ -149,7 +158,8 @@ class CandidateConfig:
         return replace(cls(DirectionPrior(c.axis, c.half_angle_deg, c.n, c.max_z),
                            refine=RefineConfig(rounds=c.refine_rounds, max_z=c.max_z),
                            tsdf=TSDFConfig(resolution=res, voxel_size=voxel),
-                           press=spec.press, hide_support=spec.views_hide_support),
+                           press=spec.press, hide_support=spec.views_hide_support,
+                           view_on_content=spec.views_on_content),
                        **changes)
 
     def distance(self, intr: Intrinsics) -> float:
@@ -250,8 +260,23 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     dirs = cfg.directions.directions()
     intr = inp.captures.intrinsics
     distance = cfg.distance(intr)
-    views = np.stack([view_pose(inp.view_target, d, distance) for d in dirs])
+    target = view_target(inp, shell, cfg)
+    views = np.stack([view_pose(target, d, distance) for d in dirs])
     floor = inp.support_z + SUPPORT_MARGIN if cfg.hide_support else None
     depths = np.stack([_view_depth(scene, intr, T, floor) for T in views])
     return Candidates(shell, tsdf, grasps, volumes, scene, intr, dirs, views, depths,
-                      np.asarray(inp.view_target, float), distance, cfg.press, floor)
+                      target, distance, cfg.press, floor)
+
+
+def view_target(inp: AgentInput, shell: Shell, cfg: CandidateConfig) -> np.ndarray:
+    """(3,) the point (m, world) the views look at: the task's view target, or with
+    ``view_on_content`` the captured content's centre away from the object's shell
+    (the task's target where nothing else is seen)."""
+    if cfg.view_on_content:
+        cap = inp.captures
+        front, back = shell.points("world")
+        centre = content_centre(cap.depth, cap.intrinsics, cap.T_world_cam,
+                                inp.support_z + SUPPORT_MARGIN, np.concatenate([front, back]))
+        if centre is not None:
+            return centre
+    return np.asarray(inp.view_target, float)

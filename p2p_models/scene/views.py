@@ -15,6 +15,13 @@ Generator.
 Hiding the support (:func:`hide_below`): a view may leave out everything below a height,
 e.g. the table under a floating fixture, so that a view along the fixture's slot normal
 shows the same thing at every tilt of the fixture.
+
+Looking at the content (:func:`content_centre`): instead of a fixed task point, views may
+look at the median of the captured points above the support and away from the object to be
+placed (block insertion: the fixture). Every view's camera is then ``distance`` m from the
+content whatever the direction, so the content appears at one scale in every view (with a
+fixed target 0.416 m back, a fixture 0.1-0.2 m off the target along ``d`` sits 0.26-0.53 m
+from the camera: a 2x spread of scale that the object kernel cannot match).
 """
 
 from __future__ import annotations
@@ -23,7 +30,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from p2p_data.camera import Intrinsics
+from p2p_data.camera import Intrinsics, depth_to_world_points
 from p2p_data.geometry import make_transform
 from p2p_models.object.conversion import view_rotation
 
@@ -90,3 +97,23 @@ def hide_below(depth: np.ndarray, intr: Intrinsics, T_world_V: np.ndarray,
               / intr.fy + T_world_V[2, 2])
     z = T_world_V[2, 3] + depth * rays_z
     return np.where((depth > 0) & (z < z_min), 0.0, depth).astype(depth.dtype)
+
+
+def content_centre(depths: np.ndarray, intr: Intrinsics, T_world_cams: np.ndarray,
+                   z_min: float, away_from: np.ndarray, margin: float = 0.02,
+                   stride: int = 4) -> np.ndarray | None:
+    """(3,) the per-axis median (m, world) of the points that the captures ``depths``
+    (N, H, W) (m, 0 = nothing; poses ``T_world_cams`` (N, 4, 4)) see above world height
+    ``z_min`` and more than ``margin`` m outside the axis-aligned box of ``away_from``
+    (M, 3) (the object's own points); every ``stride``-th pixel in each image axis. None
+    when no point is left."""
+    lo, hi = away_from.min(axis=0) - margin, away_from.max(axis=0) + margin
+    kept = []
+    for depth, T in zip(depths, T_world_cams, strict=True):
+        sub = np.zeros_like(depth)
+        sub[::stride, ::stride] = depth[::stride, ::stride]
+        pts, _ = depth_to_world_points(sub, intr, T)
+        near_object = np.all((pts >= lo) & (pts <= hi), axis=1)
+        kept.append(pts[(pts[:, 2] > z_min) & ~near_object])
+    pts = np.concatenate(kept)
+    return np.median(pts, axis=0) if len(pts) else None

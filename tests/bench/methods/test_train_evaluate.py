@@ -65,6 +65,7 @@ def test_train_then_evaluate_block_insertion(demos, tmp_path, capsys):
     saved = json.loads(rows_csv.with_suffix(".json").read_text())
     assert saved["eval"]["episodes"] == 1 and saved["checkpoint"] == str(ckpt)
     assert saved["candidates"]["hide_support"] is True
+    assert saved["candidates"]["view_on_content"] is True
 
 
 def test_a_checkpoint_is_decided_with_the_views_it_was_trained_on():
@@ -76,6 +77,13 @@ def test_a_checkpoint_is_decided_with_the_views_it_was_trained_on():
     assert not trained_candidates("block-insertion", {}).hide_support
     assert not CandidateConfig.for_task("shelf").hide_support
     assert CandidateConfig.for_task("block-insertion").hide_support
+    # trained before views could look at the content: they looked at the task's target
+    assert trained_candidates("block-insertion", {"candidates": {"view_on_content": True}}
+                              ).view_on_content
+    assert not trained_candidates("block-insertion", {"candidates": {"hide_support": True}}
+                                  ).view_on_content
+    assert CandidateConfig.for_task("block-insertion").view_on_content
+    assert not CandidateConfig.for_task("shelf").view_on_content
 
 
 @pytest.mark.parametrize("method", ["oracle", "oracle-choice"])

@@ -5,14 +5,20 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import trimesh
 
-from p2p_data.camera import Intrinsics
+from p2p_data.camera import Intrinsics, look_at
 from p2p_data.geometry import make_transform
 from p2p_data.sim.gripper import insertion_rotation
 from p2p_models.pick2place.candidates import Candidates, RefineConfig
 from p2p_models.pick2place.ground_truth import GoalScorer
 from p2p_models.pick2place.refinement import refine, top_views
-from p2p_models.scene.views import hide_below, insertion_directions, view_pose
+from p2p_models.scene.views import (
+    content_centre,
+    hide_below,
+    insertion_directions,
+    view_pose,
+)
 
 INTR = Intrinsics.from_fov(80, 60, 60.0)
 DOWN = np.diag([1.0, -1.0, -1.0])
@@ -122,3 +128,46 @@ def test_views_of_candidates_with_a_floor_never_show_what_lies_below_it():
     assert len(refined.depths) == 8 + RefineConfig(rounds=2).extra_views
     assert not refined.depths.any()  # the coarse views and the refinement's new ones
     assert not floored.render(np.array([0.0, 0.0, -1.0]))[1].any()
+
+
+def _box_captures(boxes, eyes, intr):
+    """Exact depth (N, H, W) of axis-aligned ``boxes`` ((centre, half extents) each) seen
+    from ``eyes``, each camera looking at the origin (OpenCV frame, world +Z up): the
+    slab method, the nearest box entry along each pixel's ray."""
+    u, v = np.meshgrid(np.arange(intr.width), np.arange(intr.height))
+    rays = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones_like(u)],
+                    -1).reshape(-1, 3).astype(float)  # z = 1: t is the z-depth
+    depths, poses = [], []
+    for eye in eyes:
+        T = look_at(eye, (0.0, 0.0, 0.0))
+        dirs = rays @ T[:3, :3].T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / dirs
+        best = np.full(len(rays), np.inf)
+        for c, h in boxes:
+            t1 = (np.asarray(c) - np.asarray(h) - T[:3, 3]) * inv
+            t2 = (np.asarray(c) + np.asarray(h) - T[:3, 3]) * inv
+            near, far = np.minimum(t1, t2).max(axis=1), np.maximum(t1, t2).min(axis=1)
+            best = np.where((near <= far) & (near > 0) & (near < best), near, best)
+        depths.append(np.where(np.isfinite(best), best, 0.0).reshape(intr.height, intr.width))
+        poses.append(T)
+    return np.stack(depths), np.stack(poses)
+
+
+def test_content_centre_is_the_floating_fixture_not_the_table_or_the_object():
+    intr = Intrinsics.from_fov(64, 48, 60.0)
+    fixture = ((0.12, -0.08, 0.17), (0.05, 0.04, 0.02))
+    block = ((-0.15, 0.1, 0.02), (0.02, 0.02, 0.02))  # the object, on the table
+    table = ((0.0, 0.0, -0.01), (0.6, 0.6, 0.01))
+    eyes = [(0.6 * np.cos(a), 0.6 * np.sin(a), 0.5) for a in np.linspace(0, 2 * np.pi, 6,
+                                                                          endpoint=False)]
+    depths, poses = _box_captures([fixture, block, table], eyes, intr)
+    obj = trimesh.creation.box((0.04, 0.04, 0.04)).vertices + block[0]
+    c = content_centre(depths, intr, poses, 0.005, obj, stride=1)
+    assert np.abs(c - fixture[0]).max() < 0.02  # the fixture's centre, within its size
+    assert np.abs(c[2] - 0.17) < 0.021 and c[2] > 0.005
+    # with the object not excluded, its points pull the median towards it
+    far = content_centre(depths, intr, poses, 0.005, np.array([[5.0, 5.0, 5.0]]), stride=1)
+    assert np.linalg.norm(far - fixture[0]) > np.linalg.norm(c - fixture[0])
+    only_table, poses_t = _box_captures([table], eyes[:2], intr)
+    assert content_centre(only_table, intr, poses_t, 0.005, obj) is None
