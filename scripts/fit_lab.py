@@ -12,7 +12,8 @@ rung, before a full ``p2p-bench train`` / ``evaluate``::
 
 (``--model``: AffordanceConfig fields as JSON; the object volume's resolution is the
 task's; ``--candidates``: CandidateConfig fields changed from the task's, JSON, e.g.
-``'{"view_on_content": true}'``.)
+``'{"view_on_content": true}'``; ``--optim``: AffordanceTrainConfig fields, e.g.
+``'{"lr": 0.001}'``.)
 """
 
 from __future__ import annotations
@@ -90,6 +91,7 @@ def main() -> None:
     ap.add_argument("--save", default="", help="write the model's state dict here at the end")
     ap.add_argument("--model", default="{}", help="AffordanceConfig fields, JSON")
     ap.add_argument("--candidates", default="{}", help="CandidateConfig fields, JSON")
+    ap.add_argument("--optim", default="{}", help="AffordanceTrainConfig fields, JSON")
     args = ap.parse_args()
     CANDIDATES.update(json.loads(args.candidates))
     cfg = TrainRunConfig(task=TASK, data=(args.store,))
@@ -104,15 +106,18 @@ def main() -> None:
     mcfg = replace(AffordanceConfig(**json.loads(args.model)),
                    tsdf_resolution=cfg.candidates().tsdf.resolution)
     model = seeded(0, lambda: AffordanceModel(mcfg))
-    ocfg, rng, done, start = T.AffordanceTrainConfig(), np.random.default_rng(0), 0, time.time()
+    ocfg = T.AffordanceTrainConfig(**json.loads(args.optim))
+    rng, done, start = np.random.default_rng(0), 0, time.time()
     mine = T.mining(model, samples, ocfg.mine_every)
     for upto in (int(x) for x in args.evals.split(",")):
         base = done
         losses = T.train_affordance(model, samples, replace(ocfg, steps=upto - done), rng,
                                     stop=lambda k, base=base: mine(base + k))
         done = upto
-        print(f"step {done}: loss {np.mean(losses[-50:]):.3f}, "
-              f"{done / (time.time() - start):.2f} steps/s", flush=True)
+        means = [f"{np.mean(losses[i:i + 50]):.2f}" for i in range(0, len(losses), 50)]
+        print(f"step {done}: loss {np.mean(losses[-50:]):.3f} (50-step means since step "
+              f"{base}: {' '.join(means)}), {done / (time.time() - start):.2f} steps/s",
+              flush=True)
         score(model, train, cfg, f"train@{done}")
         score(model, proxy, cfg, f"proxy@{done}")
         if other:
