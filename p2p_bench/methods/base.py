@@ -35,6 +35,9 @@ class TrainRequest:
     batch: int | None = None
     augment: bool = True
     """TransporterNet-SE(3): SE(2) augmentation (off to check that it overfits)."""
+    refit: bool = True
+    """Pick2Place: after the held-out plateau, train afresh on every episode (False: keep the
+    best held-out weights)."""
     online_episodes: int = 0
     """Pick2Place: episodes of online trial and error after the stored data."""
     online_setting: str = "full"

@@ -63,6 +63,7 @@ from p2p_models.pick2place.training import (
     attempt_sample,
     demo_sample,
     fit_affordance,
+    heldout_loss,
     mining,
     train_affordance,
 )
@@ -93,6 +94,10 @@ class TrainRunConfig:
     holdout: float = 0.2
     """Share of the stored episodes (the last ones, at least one where there are two or
     more) held out to find the plateau; none with one episode (``plateau.max_steps`` then)."""
+    holdout_max: int = 5
+    """At most this many episodes held out: every held-out evaluation mines their negatives
+    (:func:`p2p_models.pick2place.training.heldout_loss`), which for 20 of 100 demos would
+    cost more than the 50 steps between evaluations."""
     refit: bool = True
     """After the plateau, train afresh on every episode for the best step count."""
     max_labels: int = 2
@@ -113,6 +118,7 @@ class TrainRunConfig:
                 "--data STORE (p2p-gen makes one) or --online N")
         require(0.0 <= self.epsilon <= 1.0, f"epsilon must be in [0, 1], got {self.epsilon}")
         require(0.0 <= self.holdout < 1.0, f"holdout must be in [0, 1), got {self.holdout}")
+        require(self.holdout_max >= 1, f"holdout_max must be >= 1, got {self.holdout_max}")
         require(self.online_episodes >= 0 and self.updates_per_episode >= 0,
                 "online_episodes and updates_per_episode must be >= 0")
 
@@ -232,35 +238,56 @@ def _collect(data: TrainingData, cfg: TrainRunConfig, progress: bool
     return episodes, counts
 
 
-def split_heldout(episodes: list[list[MapSample]], share: float
+def split_heldout(episodes: list[list[MapSample]], share: float, at_most: int | None = None
                   ) -> tuple[list[MapSample], list[MapSample]]:
     """(train, held-out) samples: the last ``share`` of the episodes held out (at least one
-    where there are two or more; none of one)."""
+    where there are two or more; none of one; at most ``at_most``)."""
     k = 0 if len(episodes) < 2 or share == 0 else max(1, round(share * len(episodes)))
+    k = k if at_most is None else min(k, at_most)
     flat = [s for ep in episodes[: len(episodes) - k] for s in ep]
     return flat, [s for ep in episodes[len(episodes) - k:] for s in ep]
 
 
-def _fit(episodes: list[list[MapSample]], cfg: TrainRunConfig, progress: bool
-         ) -> tuple[AffordanceModel, list[float], Plateau, list[float] | None]:
-    """The model fitted to the stored episodes (held-out plateau, then the refit): the
-    model, the fit's losses, its plateau record and the refit's losses (None: no refit)."""
-    train, held = split_heldout(episodes, cfg.holdout)
+@dataclass(frozen=True)
+class Fitted:
+    """What :func:`_fit` made: the model kept, the fit's losses and plateau record, the
+    refit's losses (None: no refit) and the check that chose between the two models."""
+
+    model: AffordanceModel
+    losses: list[float]
+    watch: Plateau
+    refit: list[float] | None = None
+    check: dict[str, Any] | None = None
+    """``fit`` and ``refit``: each model's :func:`heldout_loss` on every episode; ``kept``:
+    which model was kept."""
+
+
+def _fit(episodes: list[list[MapSample]], cfg: TrainRunConfig, progress: bool) -> Fitted:
+    """The model fitted to the stored episodes: training until the held-out plateau, then,
+    with ``cfg.refit``, a fresh model trained on every episode for the best step count. The
+    refit is kept only when its loss on every episode (negatives mined for it) is no higher
+    than the fit's best weights': a refit that ends just after a loss spike (hard-negative
+    mining at a high learning rate) is worse even on the episodes it trained on, where the fit
+    model saw only the ones not held out."""
+    train, held = split_heldout(episodes, cfg.holdout, cfg.holdout_max)
     model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config()))
     rng = np.random.default_rng([cfg.seed, 0x7472616E])
     bar = StepBar(cfg.plateau.max_steps, "training", progress)
     losses, watch = fit_affordance(model, train, held, cfg.optim, cfg.plateau, rng, bar)
     bar.close()
     if not (cfg.refit and held and watch.best_step > 0):
-        return model, losses, watch, None
+        return Fitted(model, losses, watch)
     every = [s for ep in episodes for s in ep]
-    model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config()))
+    again = seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config()))
     bar = StepBar(watch.best_step, "refit on all", progress)
-    refit = train_affordance(model, every, replace(cfg.optim, steps=watch.best_step),
+    refit = train_affordance(again, every, replace(cfg.optim, steps=watch.best_step),
                              np.random.default_rng([cfg.seed, 0x72656669]), bar,
-                             mining(model, every, cfg.optim.mine_every))
+                             mining(again, every, cfg.optim.mine_every, cfg.optim.mine_samples,
+                                    np.random.default_rng([cfg.seed, 0x6D696E65])))
     bar.close()
-    return model, losses, watch, refit
+    check = {"fit": heldout_loss(model, every), "refit": heldout_loss(again, every)}
+    check["kept"] = "refit" if check["refit"] <= check["fit"] else "fit"
+    return Fitted(again if check["kept"] == "refit" else model, losses, watch, refit, check)
 
 
 def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> dict[str, Any]:
@@ -275,25 +302,35 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
     progress = progress and world.is_main
     data = open_training_data(cfg.data, cfg.task, cfg.episodes)
     episodes, counts = _collect(data, cfg, progress)
-    if episodes:
-        model, losses, watch, refit = _fit(episodes, cfg, progress)
-    else:
-        model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config()))
-        losses, refit = [], None
-        watch = Plateau(cfg.plateau)
+    fitted = (_fit(episodes, cfg, progress) if episodes else Fitted(
+        seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config())), [], Plateau(cfg.plateau)))
+    model, losses, watch, refit = fitted.model, fitted.losses, fitted.watch, fitted.refit
     buffer = [s for ep in episodes for s in ep]
     rng = np.random.default_rng([cfg.seed, 0x6F6E6C6E])
     online = _online(model, buffer, cfg, rng, progress) if cfg.online_episodes else {}
-    metrics = loss_metrics(refit if refit is not None else losses, start, **counts,
+    kept_refit = refit is not None and (fitted.check or {}).get("kept") == "refit"
+    metrics = loss_metrics(refit if kept_refit else losses, start, **counts,
                            samples=len(buffer), online=online, processes=world.size,
-                           stop=watch.summary(len(losses)), refit=refit is not None)
+                           stop=watch.summary(len(losses)), refit=refit is not None,
+                           refit_check=fitted.check)
     if world.is_main:
-        write_loss_log(out, losses, dict(watch.curve), refit)
+        write_loss_log(out, losses, dict(watch.curve), refit, kept_refit or refit is None)
         n_demos = counts["episodes"] if cfg.data else 0
         save_affordance(out, model, {"train": cfg.seed}, data.identities,
                         {**to_dict(cfg), "n_demos": n_demos,
                          "candidates": to_dict(cfg.candidates())}, metrics)
     return metrics
+
+
+def _refit_text(m: dict[str, Any]) -> str:
+    """How a checkpoint's refit ended, for :meth:`Pick2Place.describe`."""
+    if not m["refit"]:
+        return ""
+    c = m.get("refit_check")
+    if not c:
+        return "; refit on all episodes for that many"
+    return (f"; refit on all episodes for that many, loss on all {c['refit']:.3f} against the "
+            f"fit's {c['fit']:.3f}: kept the {c['kept']}")
 
 
 def trained_candidates(task: str, training: dict[str, Any]) -> CandidateConfig:
@@ -333,7 +370,7 @@ class Pick2Place(Method):
                                       lr=_given(req.lr, d.lr))
         plateau = PlateauConfig(max_steps=int(_given(req.steps, PlateauConfig().max_steps)))
         cfg = TrainRunConfig(task=req.task, data=req.data, episodes=req.episodes,
-                             seed=req.seed, optim=optim, plateau=plateau,
+                             seed=req.seed, optim=optim, plateau=plateau, refit=req.refit,
                              online_episodes=req.online_episodes,
                              online_setting=req.online_setting, epsilon=req.epsilon,
                              updates_per_episode=req.updates_per_episode)
@@ -352,7 +389,7 @@ class Pick2Place(Method):
                 else f"loss {m['first_loss']:.3f} -> {m['final_loss']:.3f}; fit "
                      f"{stop['steps']} steps ({stop['stopped']}; best held-out "
                      f"{_fmt(stop['best_heldout_loss'])} at step {stop['best_step']})"
-                     f"{'; refit on all episodes for that many' if m['refit'] else ''}")
+                     f"{_refit_text(m)}")
         online = m["online"]
         extra = (f"; online {online['successes']}/{online['episodes']} successes"
                  if online else "")

@@ -109,7 +109,8 @@ def loss_metrics(losses: list[float], start: float, **extra: Any) -> dict[str, A
 
 LOSS_COLUMNS = ("phase", "step", "loss", "heldout")
 """``phase``: ``fit`` (training, and the held-out search where there is one) or ``refit``
-(a fresh model on every episode for the best step count); ``step`` from 0 within a phase;
+(a fresh model on every episode for the best step count) or ``refit-rejected`` (such a refit
+that ended worse than the fit's best weights, which were kept); ``step`` from 0 within a phase;
 ``heldout``: the held-out loss after ``step + 1`` steps of the fit (empty where none was
 computed; step -1 is the loss before any step)."""
 
@@ -121,10 +122,10 @@ def loss_log_path(checkpoint: Path) -> Path:
 
 def write_loss_log(checkpoint: Path, losses: list[float],
                    heldout: dict[int, float] | None = None,
-                   refit: list[float] | None = None) -> Path:
+                   refit: list[float] | None = None, refit_kept: bool = True) -> Path:
     """Every optimiser step's loss beside the checkpoint (:data:`LOSS_COLUMNS`):
     ``losses`` of the fit, ``heldout`` (steps taken -> held-out loss) and the ``refit``'s
-    losses, if any."""
+    losses, if any (phase ``refit-rejected`` unless ``refit_kept``)."""
     heldout = heldout or {}
     path = loss_log_path(checkpoint)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -135,7 +136,8 @@ def write_loss_log(checkpoint: Path, losses: list[float],
             w.writerow(("fit", -1, "", repr(float(heldout[0]))))
         w.writerows(("fit", i, repr(float(x)), repr(float(heldout[i + 1]))
                      if i + 1 in heldout else "") for i, x in enumerate(losses))
-        w.writerows(("refit", i, repr(float(x)), "") for i, x in enumerate(refit or []))
+        phase = "refit" if refit_kept else "refit-rejected"
+        w.writerows((phase, i, repr(float(x)), "") for i, x in enumerate(refit or []))
     return path
 
 

@@ -137,11 +137,16 @@ class AffordanceTrainConfig:
     """Turn each demonstration by a random angle about its view axis (module docstring)."""
     mine_every: int = 100
     """Steps between hard-negative mining passes (:func:`mine_negatives`); 0: never."""
+    mine_samples: int = 24
+    """Samples a mining pass mines at most, drawn at random (the others keep the negatives
+    mined before): a pass scores every (view, pick) pair of each sample's episode, so
+    mining all of 100 demos' 190 samples would cost more than the steps between passes."""
 
     def __post_init__(self) -> None:
         require(self.steps >= 0 and self.batch >= 1, "steps must be >= 0 and batch >= 1")
         require(self.lr > 0, f"lr must be > 0, got {self.lr}")
         require(self.mine_every >= 0, f"mine_every must be >= 0, got {self.mine_every}")
+        require(self.mine_samples >= 1, f"mine_samples must be >= 1, got {self.mine_samples}")
 
 
 def _depth(a: np.ndarray) -> torch.Tensor:
@@ -383,13 +388,25 @@ def heldout_loss(model: AffordanceModel, samples: Sequence[MapSample], mine: boo
     return mean_over_ranks(loss, current_world())
 
 
-def mining(model: AffordanceModel, samples: list[MapSample], every: int
+def mining(model: AffordanceModel, samples: list[MapSample], every: int,
+           at_most: int | None = None, rng: np.random.Generator | None = None
            ) -> Callable[[int], bool]:
     """A ``stop`` hook for :func:`train_affordance` that mines ``samples``' negatives
-    (:func:`mine_negatives`) every ``every`` steps (never with 0) and never stops."""
+    (:func:`mine_negatives`) every ``every`` steps (never with 0) and never stops; with
+    ``at_most``, each pass mines that many samples drawn from ``rng`` (all when there are
+    no more)."""
     def hook(taken: int) -> bool:
-        if every and taken % every == 0:
+        if not (every and taken % every == 0):
+            return False
+        if at_most is None or len(samples) <= at_most:
             mine_negatives(model, samples)
+            return False
+        idx = np.sort((rng or np.random.default_rng(taken)).choice(len(samples), at_most,
+                                                                  replace=False))
+        some = [samples[i] for i in idx]
+        mine_negatives(model, some)
+        for i, s in zip(idx, some, strict=True):
+            samples[i] = s
         return False
     return hook
 
@@ -406,7 +423,8 @@ def fit_affordance(model: AffordanceModel, train: Sequence[MapSample],
     watch = Plateau(plateau)
     steps = replace(cfg, steps=plateau.max_steps)
     train = list(train)
-    mine = mining(model, train, cfg.mine_every)
+    mine = mining(model, train, cfg.mine_every, cfg.mine_samples,
+                  np.random.default_rng(rng.integers(2**63)))
 
     def stop(taken: int) -> bool:
         mine(taken)

@@ -5,10 +5,11 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
 from p2p_bench.cli.main import main as bench_main
 from p2p_bench.methods.evaluation import COLUMNS, wilson
-from p2p_bench.methods.pick2place import trained_candidates
+from p2p_bench.methods.pick2place import split_heldout, trained_candidates
 from p2p_data.cli.gen import main as gen_main
 from p2p_data.seeding import episode_seed
 from p2p_data.store.episodes import open_store
@@ -189,3 +190,47 @@ def test_an_object_too_large_for_the_volume_is_a_recorded_failure(monkeypatch):
     r = ro.rollout(decider, "block-insertion", task_cfg, episode_seed(0, "block-insertion",
                                                                       "test", 0))
     assert (r.success, r.reason, r.outcome) == (False, ro.OBJECT_TOO_LARGE, None)
+
+
+@pytest.mark.parametrize("fit_loss, refit_loss, kept", [(1.0, 2.0, "fit"), (2.0, 1.0, "refit")])
+def test_a_refit_worse_on_every_episode_than_the_fit_is_not_kept(
+        demos, tmp_path, monkeypatch, fit_loss, refit_loss, kept):
+    from p2p_bench.methods import pick2place as p2p
+    from p2p_bench.methods.trainer import read_loss_log
+    from p2p_models.pick2place import training
+    from p2p_models.pick2place.training import AffordanceTrainConfig
+    from p2p_models.plateau import PlateauConfig
+
+    falling = iter(np.arange(10.0, 0.0, -1.0))  # the plateau's evaluations: each one better
+    monkeypatch.setattr(training, "heldout_loss", lambda model, samples, mine=True:
+                        float(next(falling)))
+    judged = []  # (model, loss on every episode): the fit's best weights first, then the refit
+
+    def check(model, samples, mine=True):
+        judged.append((model, (fit_loss, refit_loss)[len(judged)]))
+        return judged[-1][1]
+
+    monkeypatch.setattr(p2p, "heldout_loss", check)
+    cfg = p2p.TrainRunConfig(data=(str(demos),), episodes=3,
+                             optim=AffordanceTrainConfig(batch=1, mine_every=0),
+                             plateau=PlateauConfig(max_steps=2, eval_every=1))
+    ckpt = tmp_path / "p2p.pt"
+    metrics = p2p.train_pick2place(cfg, ckpt, progress=False)
+    assert metrics["stop"]["best_step"] == 2 and metrics["refit"]
+    assert metrics["refit_check"] == {"fit": fit_loss, "refit": refit_loss, "kept": kept}
+    model, _ = load_affordance(ckpt)
+    chosen = judged[0 if kept == "fit" else 1][0].state_dict()
+    for k, v in model.state_dict().items():
+        assert torch.equal(v, chosen[k]), k
+    phases = {r["phase"] for r in csv.DictReader(ckpt.with_suffix(".losses.csv").open())}
+    assert phases == {"fit", "refit" if kept == "refit" else "refit-rejected"}
+    # the curve of the model kept: the fit's 2 steps either way (the refit also took 2)
+    assert len(read_loss_log(ckpt.with_suffix(".losses.csv"))) == 2
+
+
+def test_the_held_out_split_takes_the_last_episodes_up_to_its_cap():
+    eps = [[i, i] for i in range(100)]  # two samples an episode
+    train, held = split_heldout(eps, 0.2, at_most=5)
+    assert held == [i for i in range(95, 100) for _ in range(2)] and len(train) == 190
+    assert len(split_heldout(eps[:10], 0.2, at_most=5)[1]) == 4  # 2 of 10: under the cap
+    assert split_heldout(eps[:1], 0.2, at_most=5) == ([0, 0], [])

@@ -194,3 +194,22 @@ def test_roll_augmentation_turns_image_and_volume_the_same_way():
     h, w = s.depth.shape
     du, dv = s.uv[0] - (w - 1) / 2, s.uv[1] - (h - 1) / 2
     assert turned_s.uv == (int(np.rint((w - 1) / 2 - dv)), int(np.rint((h - 1) / 2 + du)))
+
+
+def test_a_mining_pass_mines_at_most_its_share_of_the_samples(monkeypatch):
+    from p2p_models.pick2place import training
+
+    def mark(model, samples):
+        samples[:] = [s + "*" for s in samples]
+
+    monkeypatch.setattr(training, "mine_negatives", mark)
+    samples = [f"s{i}" for i in range(10)]
+    hook = training.mining(None, samples, every=100, at_most=3, rng=np.random.default_rng(0))
+    assert not hook(50) and samples == [f"s{i}" for i in range(10)]  # no pass due
+    assert not hook(100)
+    assert sum(s.endswith("*") for s in samples) == 3  # three mined, written back in place
+    assert sorted(s.rstrip("*") for s in samples) == sorted(f"s{i}" for i in range(10))
+    every = training.mining(None, samples, every=100, at_most=10)
+    every(200)
+    assert all(s.endswith("*") for s in samples)  # no more than at_most: all of them
+
