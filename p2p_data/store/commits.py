@@ -75,11 +75,13 @@ def read_marker(store: str | Path | Location, shard: int) -> dict[str, Any] | No
 
 
 def remove_temporaries(store: str | Path | Location) -> None:
-    """Delete marker temporaries left by a writer that died between writing and renaming
-    (local stores only: an object store writes markers in one PUT)."""
+    """Delete the temporaries left by a writer that died between writing and renaming: marker
+    temporaries and zarr's chunk temporaries (``<chunk>.<hex>.partial``, which a local zarr
+    store renames onto the chunk once written). Local stores only: an object store writes
+    each object in one PUT. Call it only while no writer runs (on resume)."""
     local = Location.of(store).local
     if local is not None:
-        for tmp in (local / COMMITS).glob(".shard-*.tmp"):
+        for tmp in [*(local / COMMITS).glob(".shard-*.tmp"), *local.rglob("*.partial")]:
             tmp.unlink(missing_ok=True)
 
 

@@ -9,6 +9,7 @@ from p2p_data.store.commits import (
     jsonable,
     marker_path,
     read_marker,
+    remove_temporaries,
     write_marker,
 )
 
@@ -38,3 +39,17 @@ def test_torn_or_edited_markers_are_absent(tmp_path):
 def test_jsonable_converts_numpy():
     assert jsonable({"a": np.float32(0.5), "b": np.arange(2), "c": (np.bool_(True),)}) == {
         "a": 0.5, "b": [0, 1], "c": [True]}
+
+
+def test_a_dead_writer_s_temporaries_are_removed_and_nothing_else(tmp_path):
+    write_marker(tmp_path, 0, {"episodes": [{"index": 0}]})
+    chunks = tmp_path / "episodes.zarr" / "captures" / "depth" / "c" / "0"
+    chunks.mkdir(parents=True)
+    (chunks / "0").write_bytes(b"chunk")
+    torn = chunks / "1.0cee2a6b9d3c47c28bcccd3183f7385c.partial"  # zarr's, killed mid-write
+    torn.write_bytes(b"")
+    marker_tmp = marker_path(tmp_path, 1).parent / ".shard-000001.json.4242.tmp"
+    marker_tmp.write_text("{")
+    remove_temporaries(tmp_path)
+    assert not torn.exists() and not marker_tmp.exists()
+    assert (chunks / "0").read_bytes() == b"chunk" and read_marker(tmp_path, 0) is not None
