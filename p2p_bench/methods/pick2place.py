@@ -314,7 +314,7 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
                            stop=watch.summary(len(losses)), refit=refit is not None,
                            refit_check=fitted.check)
     if world.is_main:
-        write_loss_log(out, losses, dict(watch.curve), refit, kept_refit or refit is None)
+        write_loss_log(out, losses, dict(watch.curve), refit, kept_refit)
         n_demos = counts["episodes"] if cfg.data else 0
         save_affordance(out, model, {"train": cfg.seed}, data.identities,
                         {**to_dict(cfg), "n_demos": n_demos,

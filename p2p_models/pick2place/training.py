@@ -395,14 +395,15 @@ def mining(model: AffordanceModel, samples: list[MapSample], every: int,
     (:func:`mine_negatives`) every ``every`` steps (never with 0) and never stops; with
     ``at_most``, each pass mines that many samples drawn from ``rng`` (all when there are
     no more)."""
+    require(at_most is None or rng is not None, "mining at_most samples needs an rng")
+
     def hook(taken: int) -> bool:
         if not (every and taken % every == 0):
             return False
         if at_most is None or len(samples) <= at_most:
             mine_negatives(model, samples)
             return False
-        idx = np.sort((rng or np.random.default_rng(taken)).choice(len(samples), at_most,
-                                                                  replace=False))
+        idx = np.sort(rng.choice(len(samples), at_most, replace=False))
         some = [samples[i] for i in idx]
         mine_negatives(model, some)
         for i, s in zip(idx, some, strict=True):

@@ -209,7 +209,9 @@ def test_a_mining_pass_mines_at_most_its_share_of_the_samples(monkeypatch):
     assert not hook(100)
     assert sum(s.endswith("*") for s in samples) == 3  # three mined, written back in place
     assert sorted(s.rstrip("*") for s in samples) == sorted(f"s{i}" for i in range(10))
-    every = training.mining(None, samples, every=100, at_most=10)
+    every = training.mining(None, samples, every=100, at_most=10, rng=np.random.default_rng(1))
     every(200)
     assert all(s.endswith("*") for s in samples)  # no more than at_most: all of them
+    with pytest.raises(ValueError, match="needs an rng"):
+        training.mining(None, samples, every=100, at_most=3)
 
