@@ -102,6 +102,10 @@ class TrainRunConfig:
     """After the plateau, train afresh on every episode for the best step count."""
     max_labels: int = 2
     max_error_deg: float = 4.0
+    occupied: int = 1
+    """Views with the goal already taken given to each demonstration's sample as negatives
+    (:func:`p2p_models.pick2place.training.occupied_views`); 0: none (checkpoints made
+    before 2026-12-17's second stop)."""
     normals: bool = True
     """The view encoder also sees surface normals
     (:attr:`p2p_models.pick2place.affordance.AffordanceConfig.focal_px`)."""
@@ -119,6 +123,7 @@ class TrainRunConfig:
         require(0.0 <= self.epsilon <= 1.0, f"epsilon must be in [0, 1], got {self.epsilon}")
         require(0.0 <= self.holdout < 1.0, f"holdout must be in [0, 1), got {self.holdout}")
         require(self.holdout_max >= 1, f"holdout_max must be >= 1, got {self.holdout_max}")
+        require(self.occupied >= 0, f"occupied must be >= 0, got {self.occupied}")
         require(self.online_episodes >= 0 and self.updates_per_episode >= 0,
                 "online_episodes and updates_per_episode must be >= 0")
 
@@ -151,7 +156,7 @@ def _demo_samples(c: Candidates, a: dict[str, np.ndarray], T0: np.ndarray,
     labels = demo_labels(c, T0, T_placed, cfg.max_error_deg, cfg.max_labels, max_miss=0.012)
     T_O0 = c.T_world_C @ c.tsdf.T_cam_O
     T_goal_O = T_placed @ invert_transform(T0) @ T_O0
-    return [demo_sample(c, lab, T_goal_O, rng) for lab in labels]
+    return [demo_sample(c, lab, T_goal_O, rng, n_occupied=cfg.occupied) for lab in labels]
 
 
 def _attempt_samples(c: Candidates, a: dict[str, np.ndarray]) -> list[MapSample]:

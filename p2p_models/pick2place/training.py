@@ -7,7 +7,12 @@ demonstrations, negatives that the argmax over (view, orientation, pixel) must r
   ``NEG_DEG`` from the demonstrated orientation, and the demonstrated volume turned about
   the view's axis by ``ROLLS`` (degrees; a pinhole view turned about its axis is the same
   view, so these are exactly the orientations the view says do not fit);
-* ``neg_depths``: views along other directions for the same grasp, likewise wrong.
+* ``neg_depths``: views along other directions for the same grasp, likewise wrong, and
+  the label's own view with the goal already taken (:func:`occupied_views`: the object
+  composited in at its goal, sunk by up to half its extent), so that a place must have room
+  for the object: without them a model trained on ID slots scored the flat L-shaped back
+  of an OOD fixture's floor, never seen in training, above its slot (4 of 10 OOD test
+  choices of the 100-demo ``fit-best.pt`` inserted 160-171 degrees off the slot normal).
 
 Of each, some are near misses: rolls 10-20 degrees off (:data:`NEAR_ROLLS`) and views 5-12
 degrees off the demonstrated direction (:data:`NEAR_VIEW_DEG`, rendered for the sample),
@@ -63,7 +68,7 @@ from p2p_models.pick2place.candidates import Candidates
 from p2p_models.pick2place.data_parallel import batch_loss, current_world, mean_over_ranks
 from p2p_models.pick2place.labels import PlaceLabel, orientation_error
 from p2p_models.plateau import Plateau, PlateauConfig
-from p2p_models.scene.views import ring_directions
+from p2p_models.scene.views import composite_points, ring_directions
 
 NEG_DEG = 25.0
 """Orientation error (degrees) beyond which another grasp or view is a negative."""
@@ -175,11 +180,12 @@ def pair_errors(c: Candidates, R_world_O0: np.ndarray, R_goal: np.ndarray) -> np
 
 def demo_sample(c: Candidates, lab: PlaceLabel, T_goal_O: np.ndarray,
                 rng: np.random.Generator, n_volumes: int = 2, n_rolls: int = 6,
-                n_views: int = 3, n_near: int = 3) -> MapSample:
+                n_views: int = 3, n_near: int = 3, n_occupied: int = 0) -> MapSample:
     """A demonstration's label with its negatives (module docstring), drawn from ``rng``;
     ``n_near`` of the rolls and of the views are near misses (:data:`NEAR_ROLLS`,
-    :data:`NEAR_VIEW_DEG`). Its pool holds the episode's wrong (view, pick) pairs for
-    :func:`mine_negatives`."""
+    :data:`NEAR_VIEW_DEG`), and ``n_occupied`` more views are the label's own with its goal
+    taken (:func:`occupied_views`; drawn last, so the others do not depend on it). Its pool
+    holds the episode's wrong (view, pick) pairs for :func:`mine_negatives`."""
     T_O0 = c.T_world_C @ c.tsdf.T_cam_O
     R0, Rg = T_O0[:3, :3], T_goal_O[:3, :3]
     g_err = np.array([orientation_error(lab.d, g.T_world_G[:3, :3], R0, Rg) for g in c.grasps])
@@ -190,12 +196,32 @@ def demo_sample(c: Candidates, lab: PlaceLabel, T_goal_O: np.ndarray,
                              rng.choice(NEAR_ROLLS, size=n_near, replace=False)])
     rolls = _rolled(c, lab.T_pick, angles)
     near = [c.render(d)[1] for d in _near_directions(lab.d, n_near, rng)]
-    views = np.concatenate([c.depths[v_idx], np.asarray(near).reshape(-1, *lab.depth.shape)])
+    views = np.concatenate([c.depths[v_idx], np.asarray(near).reshape(-1, *lab.depth.shape),
+                            occupied_views(c, lab, T_goal_O, n_occupied, rng)])
     pool = NegativePool(_depth(c.depths), c.grasp_volumes,
                         torch.from_numpy(pair_errors(c, R0, Rg) > PAIR_DEG),
                         torch.from_numpy(g_err > PAIR_DEG))
     return MapSample(_depth(lab.depth), lab.volume, lab.uv, 1.0, True,
                      torch.cat([c.grasp_volumes[g_idx], rolls]), _depth(views), pool)
+
+
+def occupied_views(c: Candidates, lab: PlaceLabel, T_goal_O: np.ndarray, n: int,
+                   rng: np.random.Generator) -> np.ndarray:
+    """(n, H, W): the label's view with its goal already taken: the object's inside
+    voxels at the goal pose ``T_goal_O`` (its volume frame), sunk along the view's axis by
+    a distance drawn from [0, half the object's extent along it], composited into the
+    depth (:func:`p2p_models.scene.views.composite_points`). Sunk by half its extent a
+    block fills a slot of half its height flush: the flat plate that a fixture's back shows.
+    The same orientation at the same pixel must then score low: a place needs room for the
+    object (a hole, not a plateau of its shape)."""
+    if n == 0:
+        return np.zeros((0, *lab.depth.shape), np.float32)
+    d = lab.T_world_V[:3, 2]
+    pts = c.tsdf.inside_points() @ T_goal_O[:3, :3].T + T_goal_O[:3, 3]
+    along = pts @ d
+    sinks = rng.uniform(0.0, 0.5 * float(along.max() - along.min()), size=n)
+    return np.stack([composite_points(lab.depth, c.intrinsics, lab.T_world_V, pts + s * d)
+                     for s in sinks]).astype(np.float32)
 
 
 def _best_logits(model: AffordanceModel, depths: torch.Tensor, kernels: torch.Tensor,

@@ -99,6 +99,26 @@ def hide_below(depth: np.ndarray, intr: Intrinsics, T_world_V: np.ndarray,
     return np.where((depth > 0) & (z < z_min), 0.0, depth).astype(depth.dtype)
 
 
+def composite_points(depth: np.ndarray, intr: Intrinsics, T_world_V: np.ndarray,
+                     points: np.ndarray) -> np.ndarray:
+    """``depth`` (H, W) (m, 0 = nothing) of the view at ``T_world_V`` with solid ``points``
+    (N, 3) (m, world; e.g. an object's inside voxel centres) in front of what it saw: each
+    point, projected, takes the nearer of its depth and the scene's at the 2 x 2 pixels
+    around it (so points spaced about a pixel apart leave no gaps)."""
+    p = (points - T_world_V[:3, 3]) @ T_world_V[:3, :3]
+    p = p[p[:, 2] > 0]
+    uf, vf = intr.fx * p[:, 0] / p[:, 2] + intr.cx, intr.fy * p[:, 1] / p[:, 2] + intr.cy
+    h, w = depth.shape
+    near = np.full((h, w), np.inf)
+    for du in (0, 1):
+        for dv in (0, 1):
+            u, v = np.floor(uf).astype(int) + du, np.floor(vf).astype(int) + dv
+            ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+            np.minimum.at(near, (v[ok], u[ok]), p[ok, 2])
+    take = np.isfinite(near) & ((depth <= 0) | (near < depth))
+    return np.where(take, near, depth).astype(depth.dtype)
+
+
 def content_centre(depths: np.ndarray, intr: Intrinsics, T_world_cams: np.ndarray,
                    z_min: float, away_from: np.ndarray, margin: float = 0.02,
                    stride: int = 4) -> np.ndarray | None:

@@ -215,3 +215,36 @@ def test_a_mining_pass_mines_at_most_its_share_of_the_samples(monkeypatch):
     with pytest.raises(ValueError, match="needs an rng"):
         training.mining(None, samples, every=100, at_most=3)
 
+
+
+def test_an_occupied_view_fills_the_goal_s_hole_and_leaves_the_rest():
+    """A 40 mm box seated in a 20 mm deep pit 0.4 m away: each view with the goal taken
+    has no pixel of the pit deeper than the rim (sunk by at most half its height, the box
+    reaches the rim at least) and none in front of the box's seated top; the floor
+    around is unchanged; n = 0 gives none."""
+    from types import SimpleNamespace
+
+    from p2p_data.camera import Intrinsics
+    from p2p_models.pick2place.training import occupied_views
+
+    intr = Intrinsics.from_fov(160, 120, 60.0)
+    depth = np.full((120, 160), 0.4, np.float32)
+    half = 0.02 / 0.4 * intr.fx  # px half width of a 4 cm pit
+    pit = (slice(int(intr.cy - half) + 1, int(intr.cy + half)),
+           slice(int(intr.cx - half) + 1, int(intr.cx + half)))
+    depth[pit] = 0.42
+    g = np.arange(-0.02, 0.02001, 0.001)  # the pit's width: the box fills it
+    z = np.arange(-0.019, 0.0191, 0.002)
+    inside = np.stack(np.meshgrid(g, g, z, indexing="ij"), -1).reshape(-1, 3)
+    c = SimpleNamespace(tsdf=SimpleNamespace(inside_points=lambda: inside), intrinsics=intr)
+    lab = SimpleNamespace(T_world_V=np.eye(4), depth=depth)
+    T_goal = np.eye(4)
+    T_goal[2, 3] = 0.40  # the box spans 0.381-0.419 m: seated on the pit's floor
+    views = occupied_views(c, lab, T_goal, 5, np.random.default_rng(0))
+    assert views.shape == (5, 120, 160)
+    for v in views:
+        assert v[pit].max() <= 0.4 + 1e-6 and v[pit].min() >= 0.381 - 1e-6
+        far = np.ones_like(depth, bool)
+        far[pit[0].start - 3:pit[0].stop + 3, pit[1].start - 3:pit[1].stop + 3] = False
+        assert np.array_equal(v[far], depth[far])
+    assert occupied_views(c, lab, T_goal, 0, np.random.default_rng(0)).shape == (0, 120, 160)

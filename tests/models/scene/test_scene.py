@@ -10,7 +10,7 @@ from p2p_data.geometry import make_transform
 from p2p_data.sim.captures import CaptureConfig, capture
 from p2p_data.sim.world import SimConfig, SimEnv
 from p2p_models.scene.representation import OracleScene, TSDFScene, resized
-from p2p_models.scene.views import insertion_directions, view_pose
+from p2p_models.scene.views import composite_points, insertion_directions, view_pose
 
 CENTRE = (0.0, 0.0, 0.05)
 INTR = Intrinsics.from_fov(160, 120, 60.0)
@@ -127,3 +127,24 @@ def test_resized_intrinsics_cover_the_same_view():
     half = resized(INTR, 60, 80)
     assert (half.width, half.height) == (80, 60)
     assert half.fx == pytest.approx(INTR.fx / 2) and half.cx == pytest.approx(39.5)
+
+
+def test_composited_points_stand_in_front_of_the_scene_and_nowhere_else():
+    """A 2 cm cube of points 1 mm apart, 0.5 m in front of a camera looking at a wall 0.6 m
+    away: the pixels it covers read its front face's depth, the others the wall's; a cube
+    behind the wall changes nothing; an empty pixel behind the cube takes it."""
+    intr = Intrinsics.from_fov(160, 120, 60.0)
+    T = np.eye(4)
+    wall = np.full((120, 160), 0.6, np.float32)
+    g = np.arange(-0.01, 0.0101, 0.001)
+    cube = np.stack(np.meshgrid(g, g, g + 0.51, indexing="ij"), -1).reshape(-1, 3)
+    out = composite_points(wall, intr, T, cube)
+    u0 = intr.cx + intr.fx * np.array([-0.01, 0.01]) / 0.5
+    v0 = intr.cy + intr.fy * np.array([-0.01, 0.01]) / 0.5
+    inner = (slice(int(np.ceil(v0[0])), int(v0[1])), slice(int(np.ceil(u0[0])), int(u0[1])))
+    assert np.allclose(out[inner], 0.5, atol=1e-6)
+    changed = out != wall
+    assert changed.sum() <= (v0[1] - v0[0] + 2) * (u0[1] - u0[0] + 2)  # at most 1 px wider
+    assert np.allclose(out[~changed], 0.6)
+    assert np.array_equal(composite_points(wall, intr, T, cube + np.array([0.0, 0.0, 0.2])), wall)
+    assert np.allclose(composite_points(np.zeros_like(wall), intr, T, cube)[inner], 0.5)
