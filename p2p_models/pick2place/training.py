@@ -11,8 +11,9 @@ demonstrations, negatives that the argmax over (view, orientation, pixel) must r
   the label's own view with the goal already taken (:func:`occupied_views`: the object
   composited in at its goal, sunk by up to half its extent), so that a place must have room
   for the object: without them a model trained on ID slots scored the flat L-shaped back
-  of an OOD fixture's floor, never seen in training, above its slot (4 of 10 OOD test
-  choices of the 100-demo ``fit-best.pt`` inserted 160-171 degrees off the slot normal).
+  of an OOD fixture's floor, never seen in training, above its slot (8 of the first 20 OOD
+  test choices of the 100-demo ``fit-best.pt`` inserted 160-173 degrees off the slot
+  normal; none with them).
 
 Of each, some are near misses: rolls 10-20 degrees off (:data:`NEAR_ROLLS`) and views 5-12
 degrees off the demonstrated direction (:data:`NEAR_VIEW_DEG`, rendered for the sample),

@@ -30,7 +30,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from p2p_data.camera import Intrinsics, depth_to_world_points
+from p2p_data.camera import Intrinsics, depth_to_world_points, world_to_pixels
 from p2p_data.geometry import make_transform
 from p2p_models.object.conversion import view_rotation
 
@@ -105,16 +105,16 @@ def composite_points(depth: np.ndarray, intr: Intrinsics, T_world_V: np.ndarray,
     (N, 3) (m, world; e.g. an object's inside voxel centres) in front of what it saw: each
     point, projected, takes the nearer of its depth and the scene's at the 2 x 2 pixels
     around it (so points spaced about a pixel apart leave no gaps)."""
-    p = (points - T_world_V[:3, 3]) @ T_world_V[:3, :3]
-    p = p[p[:, 2] > 0]
-    uf, vf = intr.fx * p[:, 0] / p[:, 2] + intr.cx, intr.fy * p[:, 1] / p[:, 2] + intr.cy
+    uv, z = world_to_pixels(np.asarray(points, float), intr, T_world_V)
+    front = z > 0
+    corner, z = np.floor(uv[front]).astype(int), z[front]
     h, w = depth.shape
     near = np.full((h, w), np.inf)
     for du in (0, 1):
         for dv in (0, 1):
-            u, v = np.floor(uf).astype(int) + du, np.floor(vf).astype(int) + dv
+            u, v = corner[:, 0] + du, corner[:, 1] + dv
             ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-            np.minimum.at(near, (v[ok], u[ok]), p[ok, 2])
+            np.minimum.at(near, (v[ok], u[ok]), z[ok])
     take = np.isfinite(near) & ((depth <= 0) | (near < depth))
     return np.where(take, near, depth).astype(depth.dtype)
 
