@@ -180,7 +180,8 @@ def evaluate_cell(cell: TrainCell, setting: str, ckpt: Path, profile: Profile, o
 
 def skip_unplanned(runs: Path, table: str, profile: Profile, methods: tuple[str, ...]) -> None:
     """Record a reason for every cell of ``table`` this run does not compute and no earlier
-    run has rows for."""
+    run has rows for; a method that ``methods`` leaves out keeps a reason an earlier run or
+    a person recorded (it says more than "left out")."""
     for m in METHOD_ORDER:
         done = columns_with_rows(runs, table, m)
         for col in COLUMNS[table]:
@@ -189,7 +190,8 @@ def skip_unplanned(runs: Path, table: str, profile: Profile, methods: tuple[str,
                 continue
             n = PAPER_TABLES[table].demos_of(col)
             if m not in methods:
-                write_skip(runs, table, m, col, f"not run: --methods left {m} out")
+                if not skip_path(runs, table, m, col).exists():
+                    write_skip(runs, table, m, col, f"not run: --methods left {m} out")
             elif PAPER_TABLES[table].demos and n not in profile.demos:
                 write_skip(runs, table, m, col, f"not run: profile {profile.name} trains on "
                            f"{', '.join(map(str, profile.demos))} demos only")

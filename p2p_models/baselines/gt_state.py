@@ -3,7 +3,8 @@
 Input (:func:`featurise`): every body but the floor and tables, in body-id order, as
 ``[x, y, z, roll, pitch, yaw]`` (m, rad; pybullet Euler angles, :mod:`p2p_data.geometry`),
 featurised as ``[v, cos v, sin v]`` and padded with zeros (all 18 features of an empty slot)
-to ``max_objects`` bodies.
+to ``max_objects`` bodies, then standardised with the training set's mean and deviation per
+feature (as Ravens' agent does; a feature that never varies is left as it is).
 
 Output (:data:`ACTION_DIMS`): the pick ``(x, y, z, theta)``, a top-down grasp (palm normal
 straight down, yawed by theta), and the place pose of the gripper ``(x, y, z, roll, pitch,
@@ -150,11 +151,17 @@ class GTStateMLP(nn.Module):
                                    for s, c in zip(seen, chain, strict=True)])
         self.register_buffer("mean", torch.zeros(len(ACTION_DIMS)))
         self.register_buffer("std", torch.ones(len(ACTION_DIMS)))
+        self.register_buffer("in_mean", torch.zeros(f))
+        self.register_buffer("in_std", torch.ones(f))
+
+    def standardised(self, x: torch.Tensor) -> torch.Tensor:
+        """Features (B, F) in the training set's units (each feature's mean and deviation)."""
+        return (x - self.in_mean) / self.in_std
 
     def nll(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         """Summed NLL of the chain on features (B, F) and standardised actions (B, 10),
         each net given the true earlier parts (teacher forcing)."""
-        loss, given = x.new_zeros(()), x
+        loss, given = x.new_zeros(()), self.standardised(x)
         for net, idx in zip(self.nets, self.chain, strict=True):
             target = y[:, list(idx)]
             loss = loss + mdn_nll(net(given), target)
@@ -166,12 +173,19 @@ class GTStateMLP(nn.Module):
         """(B, 10) actions in world units (:data:`ACTION_DIMS`), each net given the earlier
         nets' modes."""
         out = x.new_zeros(x.shape[0], len(ACTION_DIMS))
-        given = x
+        given = self.standardised(x)
         for net, idx in zip(self.nets, self.chain, strict=True):
             part = mdn_mode(net(given))
             out[:, list(idx)] = part
             given = torch.cat([given, part], dim=1)
         return out * self.std + self.mean
+
+
+MIN_ACTION_STD = 1e-3
+"""Least deviation (m or rad) an action dimension is standardised by: a target that never
+varies in training (block insertion's pick height) is then predicted in millimetres, not
+in metres (a deviation of 1, which let a 0.03 error on a test scene put the cup 30 mm
+above the block)."""
 
 
 @dataclass(frozen=True)
@@ -189,15 +203,18 @@ class GTStateTrainConfig:
 
 def fit_gt_state(model: GTStateMLP, x: np.ndarray, y: np.ndarray, cfg: GTStateTrainConfig,
                  rng: np.random.Generator) -> list[float]:
-    """Standardise actions ``y`` (N, 10) (world units), train on features ``x`` (N, F) with
-    minibatches drawn from ``rng``; the NLL of each step."""
+    """Standardise features ``x`` (N, F) and actions ``y`` (N, 10) (world units) with their
+    training means and deviations (kept in the model), train with minibatches drawn from
+    ``rng``; the NLL of each step."""
     require(len(x) >= 1 and len(x) == len(y), "need as many feature rows as actions, >= 1")
-    mean, std = y.mean(axis=0), y.std(axis=0)
-    std = np.where(std > 1e-6, std, 1.0)
-    model.mean.copy_(torch.from_numpy(mean).float())
-    model.std.copy_(torch.from_numpy(std).float())
+    for m, s, v, least in ((model.mean, model.std, y, MIN_ACTION_STD),
+                           (model.in_mean, model.in_std, x, None)):
+        sd = v.std(axis=0)
+        sd = np.maximum(sd, least) if least else np.where(sd > 1e-6, sd, 1.0)
+        m.copy_(torch.from_numpy(v.mean(axis=0)).float())
+        s.copy_(torch.from_numpy(sd).float())
     X = torch.from_numpy(np.asarray(x, np.float32))
-    Y = torch.from_numpy(((y - mean) / std).astype(np.float32))
+    Y = torch.from_numpy(((y - model.mean.numpy()) / model.std.numpy()).astype(np.float32))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     model.train()
     losses = []

@@ -166,6 +166,15 @@ def test_a_reason_is_kept_only_for_cells_without_rows(tmp_path):
     assert "left gt-state out" in (rows / "gt-state" / "OOD_1.skip.json").read_text()
 
 
+def test_a_left_out_method_keeps_the_reason_recorded_for_it(tmp_path):
+    why = "not run since the action space changed: to be retrained"
+    write_skip(tmp_path, "block-insertion", "transporter", "ID_10", why)
+    skip_unplanned(tmp_path, "block-insertion", PROFILES["smoke"], ("gt-state",))
+    rows = tmp_path / "rows" / "block-insertion" / "transporter"
+    assert json.loads((rows / "ID_10.skip.json").read_text())["reason"] == why
+    assert "left transporter out" in (rows / "ID_1.skip.json").read_text()
+
+
 def _rows_without_timing(runs):
     """Every rows file's rows, decision time left out (the one column a clock decides)."""
     out = {}

@@ -63,6 +63,39 @@ def test_actions_round_trip_through_poses():
     assert np.allclose(d, T_place[:3, 2], atol=1e-6)
 
 
+def _block_scenes(rng, n):
+    """Features of ``n`` scenes of a block at a random place and yaw in a 26 x 20 cm patch
+    and a fixture elsewhere, and the action of a cup on the block's centre at a fixed
+    height (40 mm) with its yaw, then a place above the fixture."""
+    xs, ys = [], []
+    for _ in range(n):
+        x, y, yaw = rng.uniform(0.38, 0.64), rng.uniform(-0.35, -0.15), rng.uniform(-1, 1)
+        fx, fy, fyaw = rng.uniform(0.4, 0.6), rng.uniform(0.1, 0.3), rng.uniform(-1, 1)
+        block = make_transform(euler_to_matrix((0.0, 0.0, yaw)), (x, y, 0.02))
+        fixture = make_transform(euler_to_matrix((0.0, 0.0, fyaw)), (fx, fy, 0.0))
+        T_place = make_transform(euler_to_matrix((math.pi, 0.0, fyaw)), (fx, fy, 0.1))
+        xs.append(featurise(np.stack([fixture, block]), ("fixture", "block"),
+                            GTStateConfig().max_objects))
+        ys.append(action_of(make_transform(euler_to_matrix((math.pi, 0.0, yaw)),
+                                           (x, y, 0.04)), T_place))
+    return np.stack(xs), np.stack(ys)
+
+
+def test_the_pick_generalises_to_unseen_scenes_and_a_constant_height_stays_constant():
+    # positions vary by a few cm, the pick height not at all: unstandardised features left
+    # the 100-demo block-insertion net 84 mm off on test picks, and a deviation of 1 m for
+    # the constant height put the cup 28 mm above the block
+    rng = np.random.default_rng(3)
+    (x, y), (xt, yt) = _block_scenes(rng, 100), _block_scenes(rng, 20)
+    with torch.random.fork_rng():
+        torch.manual_seed(0)
+        model = GTStateMLP()
+    fit_gt_state(model, x, y, GTStateTrainConfig(steps=1500), np.random.default_rng(0))
+    err = np.abs(model.act(torch.from_numpy(xt)).numpy() - yt)
+    assert np.median(err[:, :2]) < 0.01  # metres, across the block
+    assert err[:, 2].max() < 1e-4  # 0.1 mm
+
+
 @pytest.fixture(scope="module")
 def five_demos(tmp_path_factory):
     out = tmp_path_factory.mktemp("gt") / "block5"
