@@ -45,6 +45,10 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     tr.add_argument("--no-refit", action="store_true",
                     help="pick2place: keep the weights of the best held-out evaluation (trained "
                          "on the episodes not held out) instead of refitting on every episode")
+    tr.add_argument("--init", default="", metavar="CKPT",
+                    help="pick2place: continue from this checkpoint's weights (same task, "
+                         "model and candidates; with --no-refit), the held-out plateau "
+                         "searched afresh and the loss log continued from CKPT's")
     tr.add_argument("--online", type=int, default=0, metavar="N",
                     help="episodes of online trial and error after the stored data")
     tr.add_argument("--setting", default=d.online_setting,
@@ -96,7 +100,8 @@ def _train(args: argparse.Namespace) -> None:
                        batch=args.batch, augment=not args.no_augment,
                        online_episodes=args.online, online_setting=args.setting,
                        epsilon=args.epsilon, updates_per_episode=args.updates,
-                       tensorboard=args.tensorboard, refit=not args.no_refit)
+                       tensorboard=args.tensorboard, refit=not args.no_refit,
+                       init=args.init)
     metrics = method.train(req, args.out, progress=not args.no_progress)
     if metrics.get("is_main", True):
         print(method.describe(metrics, args.out))

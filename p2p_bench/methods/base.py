@@ -43,6 +43,9 @@ class TrainRequest:
     online_setting: str = "full"
     epsilon: float = 0.3
     updates_per_episode: int = 10
+    init: str = ""
+    """A checkpoint to continue training from (a method with ``continues``); empty: fresh
+    weights."""
     tensorboard: str = ""
     """A folder to write the loss curve to as TensorBoard scalars (empty: none); the CSV
     beside the checkpoint is always written."""
@@ -57,6 +60,8 @@ class Method(ABC):
     """False: nothing to train (an oracle); evaluated without a checkpoint."""
     learns_online: bool = False
     """Whether it can learn by trial and error in the simulator (``--online``)."""
+    continues: bool = False
+    """Whether a training can start from an earlier checkpoint's weights (``--init``)."""
     loss_name: str = "loss"
     """What its training loss is called in :meth:`describe`."""
 
@@ -64,6 +69,8 @@ class Method(ABC):
         """Train on ``req`` and write the checkpoint to ``out``; the run's metrics."""
         if not self.trains:
             raise UserError(f"{self.name} needs no training; evaluate it directly")
+        if req.init and not self.continues:
+            raise UserError(f"{self.name} trains from fresh weights only; drop --init")
         if req.online_episodes and not self.learns_online:
             raise UserError(f"{self.name} learns from stored attempts only; drop --online")
         if not req.data and not req.online_episodes:

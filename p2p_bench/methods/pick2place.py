@@ -38,6 +38,7 @@ from p2p_bench.methods.trainer import (
     StepBar,
     TrainingData,
     first_episodes,
+    loss_log_path,
     loss_metrics,
     open_training_data,
     seeded,
@@ -113,6 +114,10 @@ class TrainRunConfig:
     online_setting: str = "full"
     epsilon: float = 0.3
     updates_per_episode: int = 10
+    init: str = ""
+    """A checkpoint whose weights the fit starts from (empty: fresh weights): a training
+    that stopped on ``plateau.max_steps`` continues in a later bounded run
+    (:func:`initial_model`); no refit then."""
 
     def __post_init__(self) -> None:
         require(self.task in TASKS, f"task must be one of {', '.join(TASKS)}, got "
@@ -126,6 +131,8 @@ class TrainRunConfig:
         require(self.occupied >= 0, f"occupied must be >= 0, got {self.occupied}")
         require(self.online_episodes >= 0 and self.updates_per_episode >= 0,
                 "online_episodes and updates_per_episode must be >= 0")
+        require(not (self.init and self.refit), "a continued training (--init) keeps the "
+                "fit's best weights: add --no-refit")
 
     def candidates(self) -> CandidateConfig:
         return CandidateConfig.for_task(self.task)
@@ -267,6 +274,23 @@ class Fitted:
     which model was kept."""
 
 
+def initial_model(cfg: TrainRunConfig) -> AffordanceModel:
+    """Fresh weights from ``cfg.seed``, or ``cfg.init``'s, which must have been trained for
+    the same task with the same model and candidates (else its weights mean something else)."""
+    if not cfg.init:
+        return seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config()))
+    if not Path(cfg.init).is_file():
+        raise UserError(f"--init {cfg.init}: no such checkpoint")
+    model, ckpt = load_affordance(Path(cfg.init))
+    tr = ckpt["training"]
+    same = (tr.get("task") == cfg.task and ckpt["config"] == to_dict(cfg.model_config())
+            and tr.get("candidates") == to_dict(cfg.candidates()))
+    if not same:
+        raise UserError(f"--init {cfg.init} was trained for another task, model or candidates "
+                        f"than this run's; continue a checkpoint of the same settings")
+    return model.train()
+
+
 def _fit(episodes: list[list[MapSample]], cfg: TrainRunConfig, progress: bool) -> Fitted:
     """The model fitted to the stored episodes: training until the held-out plateau, then,
     with ``cfg.refit``, a fresh model trained on every episode for the best step count. The
@@ -275,10 +299,11 @@ def _fit(episodes: list[list[MapSample]], cfg: TrainRunConfig, progress: bool) -
     mining at a high learning rate) is worse even on the episodes it trained on, where the fit
     model saw only the ones not held out."""
     train, held = split_heldout(episodes, cfg.holdout, cfg.holdout_max)
-    model = seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config()))
+    model = initial_model(cfg)
     rng = np.random.default_rng([cfg.seed, 0x7472616E])
     bar = StepBar(cfg.plateau.max_steps, "training", progress)
-    losses, watch = fit_affordance(model, train, held, cfg.optim, cfg.plateau, rng, bar)
+    losses, watch = fit_affordance(model, train, held, cfg.optim, cfg.plateau, rng, bar,
+                                   mine_first=bool(cfg.init))
     bar.close()
     if not (cfg.refit and held and watch.best_step > 0):
         return Fitted(model, losses, watch)
@@ -314,17 +339,29 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
     rng = np.random.default_rng([cfg.seed, 0x6F6E6C6E])
     online = _online(model, buffer, cfg, rng, progress) if cfg.online_episodes else {}
     kept_refit = refit is not None and (fitted.check or {}).get("kept") == "refit"
+    before = loss_log_path(Path(cfg.init)) if cfg.init else None
     metrics = loss_metrics(refit if kept_refit else losses, start, **counts,
                            samples=len(buffer), online=online, processes=world.size,
                            stop=watch.summary(len(losses)), refit=refit is not None,
-                           refit_check=fitted.check)
+                           refit_check=fitted.check, init=_init_record(cfg.init))
     if world.is_main:
-        write_loss_log(out, losses, dict(watch.curve), refit, kept_refit)
+        write_loss_log(out, losses, dict(watch.curve), refit, kept_refit, before)
         n_demos = counts["episodes"] if cfg.data else 0
         save_affordance(out, model, {"train": cfg.seed}, data.identities,
                         {**to_dict(cfg), "n_demos": n_demos,
                          "candidates": to_dict(cfg.candidates())}, metrics)
     return metrics
+
+
+def _init_record(init: str) -> dict[str, Any] | None:
+    """What a continued training records of the checkpoint it started from: its path and
+    the offline steps that checkpoint had taken in all (its own continuations included)."""
+    if not init:
+        return None
+    _, ckpt = load_affordance(Path(init))
+    m = ckpt["metrics"]
+    earlier = (m.get("init") or {}).get("total_steps", 0)
+    return {"checkpoint": str(init), "total_steps": earlier + m["stop"]["steps"]}
 
 
 def _refit_text(m: dict[str, Any]) -> str:
@@ -364,6 +401,7 @@ class Pick2Place(Method):
 
     name = "pick2place"
     learns_online = True
+    continues = True
 
     def defaults(self) -> dict[str, Any]:
         d = AffordanceTrainConfig()
@@ -378,7 +416,7 @@ class Pick2Place(Method):
                              seed=req.seed, optim=optim, plateau=plateau, refit=req.refit,
                              online_episodes=req.online_episodes,
                              online_setting=req.online_setting, epsilon=req.epsilon,
-                             updates_per_episode=req.updates_per_episode)
+                             updates_per_episode=req.updates_per_episode, init=req.init)
         with process_group() as world:
             metrics = train_pick2place(cfg, out, progress)
         return {**metrics, "is_main": world.is_main}
@@ -395,6 +433,9 @@ class Pick2Place(Method):
                      f"{stop['steps']} steps ({stop['stopped']}; best held-out "
                      f"{_fmt(stop['best_heldout_loss'])} at step {stop['best_step']})"
                      f"{_refit_text(m)}")
+        if m.get("init"):
+            loss += (f"; continued from {m['init']['checkpoint']} after its "
+                     f"{m['init']['total_steps']} steps")
         online = m["online"]
         extra = (f"; online {online['successes']}/{online['episodes']} successes"
                  if online else "")

@@ -122,23 +122,41 @@ def loss_log_path(checkpoint: Path) -> Path:
 
 def write_loss_log(checkpoint: Path, losses: list[float],
                    heldout: dict[int, float] | None = None,
-                   refit: list[float] | None = None, refit_kept: bool = True) -> Path:
+                   refit: list[float] | None = None, refit_kept: bool = True,
+                   before: Path | None = None) -> Path:
     """Every optimiser step's loss beside the checkpoint (:data:`LOSS_COLUMNS`):
     ``losses`` of the fit, ``heldout`` (steps taken -> held-out loss) and the ``refit``'s
-    losses, if any (phase ``refit-rejected`` unless ``refit_kept``)."""
+    losses, if any (phase ``refit-rejected`` unless ``refit_kept``). A fit continued from
+    another checkpoint (``before``: that checkpoint's log) is written after that log's fit
+    rows, its steps counted on from theirs, so the file holds the whole curve; the
+    continuation's evaluation before its first step re-measures the last one and is left
+    out."""
     heldout = heldout or {}
+    prior = _fit_rows(before) if before is not None else []
+    offset = len([r for r in prior if int(r[1]) >= 0])
     path = loss_log_path(checkpoint)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(LOSS_COLUMNS)
-        if 0 in heldout:
+        w.writerows(prior)
+        if 0 in heldout and not prior:
             w.writerow(("fit", -1, "", repr(float(heldout[0]))))
-        w.writerows(("fit", i, repr(float(x)), repr(float(heldout[i + 1]))
+        w.writerows(("fit", offset + i, repr(float(x)), repr(float(heldout[i + 1]))
                      if i + 1 in heldout else "") for i, x in enumerate(losses))
         phase = "refit" if refit_kept else "refit-rejected"
         w.writerows((phase, i, repr(float(x)), "") for i, x in enumerate(refit or []))
     return path
+
+
+def _fit_rows(log: Path) -> list[tuple[str, str, str, str]]:
+    """The ``fit`` rows of a loss log (:func:`write_loss_log`), as written."""
+    if not log.is_file():
+        raise UserError(f"{log}: no loss log beside the checkpoint to continue; it was "
+                        f"written by p2p-bench train")
+    with open(log, newline="") as f:
+        return [(r["phase"], r["step"], r["loss"], r["heldout"]) for r in csv.DictReader(f)
+                if r["phase"] == "fit"]
 
 
 def read_loss_log(path: Path) -> list[float]:

@@ -442,12 +442,13 @@ def mining(model: AffordanceModel, samples: list[MapSample], every: int,
 def fit_affordance(model: AffordanceModel, train: Sequence[MapSample],
                    held_out: Sequence[MapSample], cfg: AffordanceTrainConfig,
                    plateau: PlateauConfig, rng: np.random.Generator,
-                   on_step: Callable[[int, float], None] | None = None
-                   ) -> tuple[list[float], Plateau]:
+                   on_step: Callable[[int, float], None] | None = None,
+                   mine_first: bool = False) -> tuple[list[float], Plateau]:
     """Train on ``train`` until the loss on ``held_out`` plateaus (:mod:`p2p_models.plateau`),
     at most ``plateau.max_steps`` steps, and restore the best weights; without held-out
     samples, ``plateau.max_steps`` steps. Negatives are mined every ``cfg.mine_every``
-    steps. The train losses and the plateau's record."""
+    steps, and with ``mine_first`` before the first (a model continued from a checkpoint
+    has hard negatives to find at once). The train losses and the plateau's record."""
     watch = Plateau(plateau)
     steps = replace(cfg, steps=plateau.max_steps)
     train = list(train)
@@ -459,6 +460,8 @@ def fit_affordance(model: AffordanceModel, train: Sequence[MapSample],
         return (bool(held_out) and watch.due(taken)
                 and watch.update(taken, heldout_loss(model, held_out), model))
 
+    if mine_first:
+        mine(0)
     if held_out:
         watch.update(0, heldout_loss(model, held_out), model)
     losses = train_affordance(model, train, steps, rng, on_step, stop)

@@ -234,3 +234,48 @@ def test_the_held_out_split_takes_the_last_episodes_up_to_its_cap():
     assert held == [i for i in range(95, 100) for _ in range(2)] and len(train) == 190
     assert len(split_heldout(eps[:10], 0.2, at_most=5)[1]) == 4  # 2 of 10: under the cap
     assert split_heldout(eps[:1], 0.2, at_most=5) == ([0, 0], [])
+
+
+
+def test_a_training_continued_from_a_checkpoint_starts_from_its_weights_and_curve(
+        demos, tmp_path, capsys, monkeypatch):
+    from p2p_bench.methods import pick2place as p2p
+    from p2p_bench.methods.trainer import read_heldout_log, read_loss_log
+    from p2p_data.errors import UserError
+    from p2p_models.pick2place import training
+    from p2p_models.pick2place.training import AffordanceTrainConfig
+    from p2p_models.plateau import PlateauConfig
+
+    falling = iter(np.arange(10.0, 0.0, -1.0))  # held-out evaluations, each one better
+    monkeypatch.setattr(training, "heldout_loss", lambda model, samples, mine=True:
+                        float(next(falling)))
+
+    def cfg(steps, **kw):
+        return p2p.TrainRunConfig(data=(str(demos),), episodes=2, refit=False,
+                                  optim=AffordanceTrainConfig(batch=1, mine_every=0),
+                                  plateau=PlateauConfig(max_steps=steps, eval_every=1,
+                                                        patience=100), **kw)
+
+    first, more = tmp_path / "first.pt", tmp_path / "more.pt"
+    p2p.train_pick2place(cfg(3), first, progress=False)
+    a = load_affordance(first)[0].state_dict()
+    b = p2p.initial_model(cfg(2, init=str(first))).state_dict()
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    m = p2p.train_pick2place(cfg(2, init=str(first)), more, progress=False)
+    assert m["init"] == {"checkpoint": str(first), "total_steps": 3}
+    # the log holds the first run's 3 steps, then 2 numbered on from them
+    log = more.with_suffix(".losses.csv")
+    assert read_loss_log(log)[:3] == read_loss_log(first.with_suffix(".losses.csv"))
+    assert len(read_loss_log(log)) == 5
+    assert [s for s, _ in read_heldout_log(log)] == [0, 1, 2, 3, 4, 5]
+    # refused: a refit after it, a missing file, other settings, a method that cannot
+    with pytest.raises(ValueError, match="--no-refit"):
+        p2p.TrainRunConfig(data=(str(demos),), init=str(first))
+    with pytest.raises(UserError, match="no such checkpoint"):
+        p2p.initial_model(cfg(1, init=str(tmp_path / "none.pt")))
+    with pytest.raises(UserError, match="another task, model or candidates"):
+        p2p.initial_model(cfg(1, init=str(first), normals=False))
+    capsys.readouterr()
+    assert bench_main(["train", "--method", "gt-state", "--task", "block-insertion", "--data",
+                       str(demos), "--init", str(first), "--out", str(tmp_path / "g.pt")]) == 2
+    assert "drop --init" in capsys.readouterr().err
