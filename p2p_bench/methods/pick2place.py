@@ -281,6 +281,9 @@ def initial_model(cfg: TrainRunConfig) -> AffordanceModel:
         return seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config()))
     if not Path(cfg.init).is_file():
         raise UserError(f"--init {cfg.init}: no such checkpoint")
+    if not loss_log_path(Path(cfg.init)).is_file():  # checked now, not after the training
+        raise UserError(f"--init {cfg.init}: no loss log beside it "
+                        f"({loss_log_path(Path(cfg.init)).name}) to continue")
     model, ckpt = load_affordance(Path(cfg.init))
     tr = ckpt["training"]
     same = (tr.get("task") == cfg.task and ckpt["config"] == to_dict(cfg.model_config())

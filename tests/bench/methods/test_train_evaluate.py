@@ -273,6 +273,10 @@ def test_a_training_continued_from_a_checkpoint_starts_from_its_weights_and_curv
         p2p.TrainRunConfig(data=(str(demos),), init=str(first))
     with pytest.raises(UserError, match="no such checkpoint"):
         p2p.initial_model(cfg(1, init=str(tmp_path / "none.pt")))
+    lonely = tmp_path / "lonely.pt"
+    lonely.write_bytes(first.read_bytes())
+    with pytest.raises(UserError, match="no loss log beside it"):
+        p2p.initial_model(cfg(1, init=str(lonely)))
     with pytest.raises(UserError, match="another task, model or candidates"):
         p2p.initial_model(cfg(1, init=str(first), normals=False))
     capsys.readouterr()
