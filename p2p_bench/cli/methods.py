@@ -49,6 +49,10 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
                     help="pick2place: continue from this checkpoint's weights (same task, "
                          "model and candidates; with --no-refit), the held-out plateau "
                          "searched afresh and the loss log continued from CKPT's")
+    tr.add_argument("--refit-of", default="", metavar="CKPT",
+                    help="pick2place: skip the held-out search and refit a fresh model on "
+                         "every episode for the best step count that CKPT's search found "
+                         "(CKPT: this run's data and settings, trained with --no-refit)")
     tr.add_argument("--online", type=int, default=0, metavar="N",
                     help="episodes of online trial and error after the stored data")
     tr.add_argument("--setting", default=d.online_setting,
@@ -101,7 +105,7 @@ def _train(args: argparse.Namespace) -> None:
                        online_episodes=args.online, online_setting=args.setting,
                        epsilon=args.epsilon, updates_per_episode=args.updates,
                        tensorboard=args.tensorboard, refit=not args.no_refit,
-                       init=args.init)
+                       init=args.init, refit_of=args.refit_of)
     metrics = method.train(req, args.out, progress=not args.no_progress)
     if metrics.get("is_main", True):
         print(method.describe(metrics, args.out))

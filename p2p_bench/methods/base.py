@@ -46,6 +46,9 @@ class TrainRequest:
     init: str = ""
     """A checkpoint to continue training from (a method with ``continues``); empty: fresh
     weights."""
+    refit_of: str = ""
+    """Pick2Place: an earlier ``--no-refit`` checkpoint whose held-out search gives the step
+    count; only the refit on every episode runs (empty: search here)."""
     tensorboard: str = ""
     """A folder to write the loss curve to as TensorBoard scalars (empty: none); the CSV
     beside the checkpoint is always written."""
@@ -71,6 +74,9 @@ class Method(ABC):
             raise UserError(f"{self.name} needs no training; evaluate it directly")
         if req.init and not self.continues:
             raise UserError(f"{self.name} trains from fresh weights only; drop --init")
+        if req.refit_of and not self.continues:
+            raise UserError(f"{self.name} has no held-out search to refit from; drop "
+                            f"--refit-of")
         if req.online_episodes and not self.learns_online:
             raise UserError(f"{self.name} learns from stored attempts only; drop --online")
         if not req.data and not req.online_episodes:

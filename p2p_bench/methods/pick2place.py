@@ -11,7 +11,9 @@ Data sources, one loop (:func:`p2p_models.pick2place.training.train_affordance`)
   Training runs until the loss on held-out episodes (the last ``holdout`` share of them)
   plateaus (:mod:`p2p_models.plateau`, at most ``plateau.max_steps`` steps; with one episode
   exactly that many), then, with ``refit``, a fresh model trains on every episode for the
-  best step count. The loss log beside the checkpoint holds both curves.
+  best step count. The loss log beside the checkpoint holds both curves. With
+  ``refit_of`` the search is an earlier run's (:func:`searched_checkpoint`) and only the
+  refit runs: a training split over two bounded runs.
 * **online trial and error** (``online_episodes``): after the offline steps, each episode of
   the train split (seeds from index ``ONLINE_OFFSET`` on, apart from the stored ones) is
   decided epsilon-greedily (:mod:`p2p_bench.methods.rollout`), executed in the simulator, labelled
@@ -118,6 +120,10 @@ class TrainRunConfig:
     """A checkpoint whose weights the fit starts from (empty: fresh weights): a training
     that stopped on ``plateau.max_steps`` continues in a later bounded run
     (:func:`initial_model`); no refit then."""
+    refit_of: str = ""
+    """A checkpoint of this run's settings trained with ``--no-refit`` whose held-out search
+    gives the step count: only the refit runs, a fresh model on every episode for that
+    checkpoint's best step count (:func:`searched_checkpoint`); empty: search here."""
 
     def __post_init__(self) -> None:
         require(self.task in TASKS, f"task must be one of {', '.join(TASKS)}, got "
@@ -133,6 +139,8 @@ class TrainRunConfig:
                 "online_episodes and updates_per_episode must be >= 0")
         require(not (self.init and self.refit), "a continued training (--init) keeps the "
                 "fit's best weights: add --no-refit")
+        require(not (self.refit_of and (self.init or not self.refit)), "--refit-of runs "
+                "the refit of an earlier search: drop --init and --no-refit")
 
     def candidates(self) -> CandidateConfig:
         return CandidateConfig.for_task(self.task)
@@ -272,6 +280,8 @@ class Fitted:
     check: dict[str, Any] | None = None
     """``fit`` and ``refit``: each model's :func:`heldout_loss` on every episode; ``kept``:
     which model was kept."""
+    search: dict[str, Any] | None = None
+    """With ``refit_of``: that checkpoint's path and plateau record (the fit ran there)."""
 
 
 def initial_model(cfg: TrainRunConfig) -> AffordanceModel:
@@ -311,16 +321,67 @@ def _fit(episodes: list[list[MapSample]], cfg: TrainRunConfig, progress: bool) -
     if not (cfg.refit and held and watch.best_step > 0):
         return Fitted(model, losses, watch)
     every = [s for ep in episodes for s in ep]
+    again, refit, check = _refit(model, every, watch.best_step, cfg, progress)
+    return Fitted(again if check["kept"] == "refit" else model, losses, watch, refit, check)
+
+
+def _refit(model: AffordanceModel, every: list[MapSample], steps: int, cfg: TrainRunConfig,
+           progress: bool) -> tuple[AffordanceModel, list[float], dict[str, Any]]:
+    """A fresh model trained on ``every`` sample for ``steps``, its losses, and the check
+    of it against the fit's best weights ``model`` (:func:`_fit`)."""
     again = seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config()))
-    bar = StepBar(watch.best_step, "refit on all", progress)
-    refit = train_affordance(again, every, replace(cfg.optim, steps=watch.best_step),
+    bar = StepBar(steps, "refit on all", progress)
+    refit = train_affordance(again, every, replace(cfg.optim, steps=steps),
                              np.random.default_rng([cfg.seed, 0x72656669]), bar,
                              mining(again, every, cfg.optim.mine_every, cfg.optim.mine_samples,
                                     np.random.default_rng([cfg.seed, 0x6D696E65])))
     bar.close()
     check = {"fit": heldout_loss(model, every), "refit": heldout_loss(again, every)}
     check["kept"] = "refit" if check["refit"] <= check["fit"] else "fit"
-    return Fitted(again if check["kept"] == "refit" else model, losses, watch, refit, check)
+    return again, refit, check
+
+
+SEARCH_KEYS = ("task", "episodes", "seed", "optim", "holdout", "holdout_max", "max_labels",
+               "max_error_deg", "occupied", "normals")
+"""The ``TrainRunConfig`` fields a ``refit_of`` checkpoint must share with the refit (with
+its model, candidates and stores): what changes the held-out search's best step."""
+
+
+def searched_checkpoint(cfg: TrainRunConfig, data: TrainingData) -> tuple[AffordanceModel,
+                                                                          dict[str, Any]]:
+    """``cfg.refit_of``'s best held-out weights and checkpoint: trained with ``--no-refit``
+    on the same stores (configs and episode counts), settings (:data:`SEARCH_KEYS`), model
+    and candidates, with a held-out search that found a best step; else one line why not."""
+    path = Path(cfg.refit_of)
+    if not path.is_file() or not loss_log_path(path).is_file():
+        raise UserError(f"--refit-of {path}: no such checkpoint with its loss log; give one "
+                        f"written by p2p-bench train --no-refit")
+    model, ckpt = load_affordance(path)
+    tr, mine = ckpt["training"], to_dict(cfg)
+    stores = [(d.config_sha256, d.episodes) for d in ckpt["datasets"]]
+    same = (all(tr.get(k) == mine[k] for k in SEARCH_KEYS)
+            and stores == [(d.config_sha256, d.episodes) for d in data.identities]
+            and ckpt["config"] == to_dict(cfg.model_config())
+            and tr.get("candidates") == to_dict(cfg.candidates()))
+    if not same:
+        raise UserError(f"--refit-of {path} was trained on other stores or settings than "
+                        f"this run's; refit a search of the same data, demos, model and "
+                        f"optimiser")
+    if tr.get("refit") or tr.get("init") or not ckpt["metrics"]["stop"].get("best_step"):
+        raise UserError(f"--refit-of {path}: not a held-out search of its own (refit, "
+                        f"continued, or no held-out episodes); give a --no-refit checkpoint")
+    return model, ckpt
+
+
+def _refit_searched(episodes: list[list[MapSample]], cfg: TrainRunConfig, data: TrainingData,
+                    progress: bool) -> Fitted:
+    """:func:`_fit` with the search taken from ``cfg.refit_of``: only the refit runs."""
+    model, ckpt = searched_checkpoint(cfg, data)
+    stop = ckpt["metrics"]["stop"]
+    every = [s for ep in episodes for s in ep]
+    again, refit, check = _refit(model, every, int(stop["best_step"]), cfg, progress)
+    return Fitted(again if check["kept"] == "refit" else model, [], Plateau(cfg.plateau),
+                  refit, check, search={"checkpoint": cfg.refit_of, "stop": stop})
 
 
 def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> dict[str, Any]:
@@ -335,18 +396,26 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
     progress = progress and world.is_main
     data = open_training_data(cfg.data, cfg.task, cfg.episodes)
     episodes, counts = _collect(data, cfg, progress)
-    fitted = (_fit(episodes, cfg, progress) if episodes else Fitted(
-        seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config())), [], Plateau(cfg.plateau)))
+    if cfg.refit_of and episodes:
+        fitted = _refit_searched(episodes, cfg, data, progress)
+    else:
+        fitted = (_fit(episodes, cfg, progress) if episodes else Fitted(
+            seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config())), [],
+            Plateau(cfg.plateau)))
     model, losses, watch, refit = fitted.model, fitted.losses, fitted.watch, fitted.refit
     buffer = [s for ep in episodes for s in ep]
     rng = np.random.default_rng([cfg.seed, 0x6F6E6C6E])
     online = _online(model, buffer, cfg, rng, progress) if cfg.online_episodes else {}
     kept_refit = refit is not None and (fitted.check or {}).get("kept") == "refit"
-    before = loss_log_path(Path(cfg.init)) if cfg.init else None
+    earlier = cfg.init or cfg.refit_of
+    before = loss_log_path(Path(earlier)) if earlier else None
+    search = fitted.search or {}
     metrics = loss_metrics(refit if kept_refit else losses, start, **counts,
                            samples=len(buffer), online=online, processes=world.size,
-                           stop=watch.summary(len(losses)), refit=refit is not None,
-                           refit_check=fitted.check, init=_init_record(cfg.init))
+                           stop=search.get("stop") or watch.summary(len(losses)),
+                           refit=refit is not None, refit_check=fitted.check,
+                           init=_init_record(cfg.init),
+                           refit_of=search.get("checkpoint"))
     if world.is_main:
         write_loss_log(out, losses, dict(watch.curve), refit, kept_refit, before)
         n_demos = counts["episodes"] if cfg.data else 0
@@ -374,8 +443,9 @@ def _refit_text(m: dict[str, Any]) -> str:
     c = m.get("refit_check")
     if not c:
         return "; refit on all episodes for that many"
-    return (f"; refit on all episodes for that many, loss on all {c['refit']:.3f} against the "
-            f"fit's {c['fit']:.3f}: kept the {c['kept']}")
+    where = f" (searched by {m['refit_of']})" if m.get("refit_of") else ""
+    return (f"; refit on all episodes for that many{where}, loss on all {c['refit']:.3f} "
+            f"against the fit's {c['fit']:.3f}: kept the {c['kept']}")
 
 
 def trained_candidates(task: str, training: dict[str, Any]) -> CandidateConfig:
@@ -419,7 +489,8 @@ class Pick2Place(Method):
                              seed=req.seed, optim=optim, plateau=plateau, refit=req.refit,
                              online_episodes=req.online_episodes,
                              online_setting=req.online_setting, epsilon=req.epsilon,
-                             updates_per_episode=req.updates_per_episode, init=req.init)
+                             updates_per_episode=req.updates_per_episode, init=req.init,
+                             refit_of=req.refit_of)
         with process_group() as world:
             metrics = train_pick2place(cfg, out, progress)
         return {**metrics, "is_main": world.is_main}

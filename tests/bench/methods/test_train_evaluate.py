@@ -283,3 +283,61 @@ def test_a_training_continued_from_a_checkpoint_starts_from_its_weights_and_curv
     assert bench_main(["train", "--method", "gt-state", "--task", "block-insertion", "--data",
                        str(demos), "--init", str(first), "--out", str(tmp_path / "g.pt")]) == 2
     assert "drop --init" in capsys.readouterr().err
+
+
+def test_a_refit_of_an_earlier_search_trains_afresh_for_its_best_step_count(
+        demos, tmp_path, capsys, monkeypatch):
+    from p2p_bench.methods import pick2place as p2p
+    from p2p_bench.methods.trainer import read_heldout_log, read_loss_log
+    from p2p_data.errors import UserError
+    from p2p_models.pick2place import training
+    from p2p_models.pick2place.training import AffordanceTrainConfig
+    from p2p_models.plateau import PlateauConfig
+
+    # held-out evaluations after 0, 1, 2, 3 steps: best after 2
+    held = iter([9.0, 8.0, 5.0, 7.0])
+    monkeypatch.setattr(training, "heldout_loss", lambda model, samples, mine=True:
+                        float(next(held)))
+    monkeypatch.setattr(p2p, "heldout_loss", lambda model, samples, mine=True:
+                        0.0 if model.training else 1.0)  # the refit is kept
+
+    def cfg(**kw):
+        kw = {"refit": False, **kw}
+        return p2p.TrainRunConfig(data=(str(demos),), episodes=3,
+                                  optim=AffordanceTrainConfig(batch=1, mine_every=0,
+                                                              lr=kw.pop("lr", 3e-3)),
+                                  plateau=PlateauConfig(max_steps=3, eval_every=1,
+                                                        patience=100, smooth=1), **kw)
+
+    search, refit = tmp_path / "search.pt", tmp_path / "refit.pt"
+    first = p2p.train_pick2place(cfg(), search, progress=False)
+    assert first["stop"]["best_step"] == 2 and not first["refit"]
+    m = p2p.train_pick2place(cfg(refit=True, refit_of=str(search)), refit, progress=False)
+    assert m["stop"] == first["stop"] and m["refit_of"] == str(search)
+    assert m["refit"] and m["refit_check"]["kept"] == "refit"
+    log = refit.with_suffix(".losses.csv")
+    phases = [r["phase"] for r in csv.DictReader(log.open())]
+    assert phases.count("refit") == 2  # the search's best step count
+    assert phases.count("fit") == phases[:-2].count("fit") == 4  # step -1, then 3 steps
+    assert read_heldout_log(log) == read_heldout_log(search.with_suffix(".losses.csv"))
+    assert len(read_loss_log(log)) == 2
+    # a fresh model: the refit's first step is not the search's weights continued
+    a, b = load_affordance(search)[0].state_dict(), load_affordance(refit)[0].state_dict()
+    assert any(not torch.equal(a[k], b[k]) for k in a)
+    # refused: with --no-refit or --init, another learning rate, a checkpoint that was refit
+    with pytest.raises(ValueError, match="drop --init and --no-refit"):
+        cfg(refit_of=str(search))
+    with pytest.raises(UserError, match="other stores or settings"):
+        p2p.train_pick2place(cfg(refit=True, refit_of=str(search), lr=1e-3),
+                             tmp_path / "x.pt", progress=False)
+    with pytest.raises(UserError, match="not a held-out search of its own"):
+        p2p.train_pick2place(cfg(refit=True, refit_of=str(refit)), tmp_path / "y.pt",
+                             progress=False)
+    with pytest.raises(UserError, match="no such checkpoint"):
+        p2p.train_pick2place(cfg(refit=True, refit_of=str(tmp_path / "none.pt")),
+                             tmp_path / "z.pt", progress=False)
+    capsys.readouterr()
+    assert bench_main(["train", "--method", "gt-state", "--task", "block-insertion", "--data",
+                       str(demos), "--refit-of", str(search), "--out",
+                       str(tmp_path / "g.pt")]) == 2
+    assert "drop --refit-of" in capsys.readouterr().err
