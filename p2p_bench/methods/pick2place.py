@@ -373,10 +373,11 @@ def searched_checkpoint(cfg: TrainRunConfig, data: TrainingData) -> tuple[Afford
     return model, ckpt
 
 
-def _refit_searched(episodes: list[list[MapSample]], cfg: TrainRunConfig, data: TrainingData,
-                    progress: bool) -> Fitted:
-    """:func:`_fit` with the search taken from ``cfg.refit_of``: only the refit runs."""
-    model, ckpt = searched_checkpoint(cfg, data)
+def _refit_searched(episodes: list[list[MapSample]], cfg: TrainRunConfig,
+                    searched: tuple[AffordanceModel, dict[str, Any]], progress: bool) -> Fitted:
+    """:func:`_fit` with the search taken from ``cfg.refit_of`` (``searched``:
+    :func:`searched_checkpoint`'s answer): only the refit runs."""
+    model, ckpt = searched
     stop = ckpt["metrics"]["stop"]
     every = [s for ep in episodes for s in ep]
     again, refit, check = _refit(model, every, int(stop["best_step"]), cfg, progress)
@@ -395,9 +396,11 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
                         "without torchrun")
     progress = progress and world.is_main
     data = open_training_data(cfg.data, cfg.task, cfg.episodes)
+    # checked before the labelling (minutes), not after it
+    searched = searched_checkpoint(cfg, data) if cfg.refit_of else None
     episodes, counts = _collect(data, cfg, progress)
-    if cfg.refit_of and episodes:
-        fitted = _refit_searched(episodes, cfg, data, progress)
+    if searched is not None and episodes:
+        fitted = _refit_searched(episodes, cfg, searched, progress)
     else:
         fitted = (_fit(episodes, cfg, progress) if episodes else Fitted(
             seeded(cfg.seed, lambda: AffordanceModel(cfg.model_config())), [],

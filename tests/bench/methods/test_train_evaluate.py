@@ -298,8 +298,9 @@ def test_a_refit_of_an_earlier_search_trains_afresh_for_its_best_step_count(
     held = iter([9.0, 8.0, 5.0, 7.0])
     monkeypatch.setattr(training, "heldout_loss", lambda model, samples, mine=True:
                         float(next(held)))
+    judged = iter([2.0, 1.0])  # on every episode: the search's weights, then the refit's
     monkeypatch.setattr(p2p, "heldout_loss", lambda model, samples, mine=True:
-                        0.0 if model.training else 1.0)  # the refit is kept
+                        next(judged))
 
     def cfg(**kw):
         kw = {"refit": False, **kw}
@@ -314,7 +315,7 @@ def test_a_refit_of_an_earlier_search_trains_afresh_for_its_best_step_count(
     assert first["stop"]["best_step"] == 2 and not first["refit"]
     m = p2p.train_pick2place(cfg(refit=True, refit_of=str(search)), refit, progress=False)
     assert m["stop"] == first["stop"] and m["refit_of"] == str(search)
-    assert m["refit"] and m["refit_check"]["kept"] == "refit"
+    assert m["refit_check"] == {"fit": 2.0, "refit": 1.0, "kept": "refit"}
     log = refit.with_suffix(".losses.csv")
     phases = [r["phase"] for r in csv.DictReader(log.open())]
     assert phases.count("refit") == 2  # the search's best step count
