@@ -78,7 +78,9 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
                                     "one row per episode and print the success rate.",
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     ev.add_argument("--method", choices=METHODS, default=d.method,
-                    help="oracle: the task's demonstrator; oracle-choice: ground truth "
+                    help="pick2place: on the learned shell (--shell-checkpoint); "
+                         "pick2place-oracle-shell: the same checkpoint on the true shell; "
+                         "oracle: the task's demonstrator; oracle-choice: ground truth "
                          "picks among Pick2Place's own candidates (block insertion; neither "
                          "takes a checkpoint)")
     ev.add_argument("--task", choices=TASK_NAMES, default=d.task)
@@ -91,6 +93,11 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
                     help="train: the training split's first episodes (the scenes a "
                          "checkpoint learnt from; the ladder's rung below oracle-choice)")
     ev.add_argument("--checkpoint", type=Path, help="made by p2p-bench train")
+    ev.add_argument("--shell-checkpoint", default="", metavar="PT",
+                    help="pick2place: the learned shell predictor's UNet that its candidates "
+                         "are built on (p2p-bench train-shell makes one); "
+                         "pick2place-oracle-shell decides the same checkpoint on the true "
+                         "shell instead")
     ev.add_argument("--out", type=Path, required=True, help="CSV of per-episode results")
     add_test_objects(ev)
     ev.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -114,7 +121,8 @@ def _train(args: argparse.Namespace) -> None:
 def _evaluate(args: argparse.Namespace) -> None:
     cfg = EvalConfig(task=args.task, setting=args.setting, episodes=args.episodes,
                      seed=args.seed, method=args.method, test_set=args.test_set,
-                     ycb_root=ycb_root(args), split=args.split)
+                     ycb_root=ycb_root(args), split=args.split,
+                     shell_checkpoint=args.shell_checkpoint)
     rows = evaluate(cfg, args.checkpoint, args.out, progress=not args.no_progress)
     where = "" if cfg.split == "test" else f" ({cfg.split} scenes)"
     print(f"{args.method} on {cfg.task} {cfg.gen_config().setting}{where}: "

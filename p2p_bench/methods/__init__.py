@@ -4,7 +4,9 @@
 ``agents.names``): Pick2Place (:mod:`~p2p_bench.methods.pick2place`), the GT-State MLP
 (:mod:`~p2p_bench.methods.gt_state`), TransporterNet-SE(3)
 (:mod:`~p2p_bench.methods.transporter`), the task's demonstrator ``oracle`` and the
-candidates' ``oracle-choice`` (:mod:`~p2p_bench.methods.oracle`). All share one rollout
+candidates' ``oracle-choice`` (:mod:`~p2p_bench.methods.oracle`). Pick2Place decides on
+the learned shell, the paper's; ``pick2place-oracle-shell`` is its ablation, the same
+checkpoints on the true shell. All share one rollout
 (:mod:`~p2p_bench.methods.rollout`), one training skeleton
 (:mod:`~p2p_bench.methods.trainer`) and one evaluation loop
 (:mod:`~p2p_bench.methods.evaluation`). Adding a method is one module and one line here.
@@ -15,14 +17,17 @@ from __future__ import annotations
 from p2p_bench.methods.base import Method, TrainRequest
 from p2p_bench.methods.gt_state import GTState
 from p2p_bench.methods.oracle import Oracle, OracleChoice
-from p2p_bench.methods.pick2place import Pick2Place
+from p2p_bench.methods.pick2place import Pick2Place, Pick2PlaceOracleShell
 from p2p_bench.methods.transporter import Transporter
 from p2p_data.errors import UserError
 
-METHODS: dict[str, Method] = {m.name: m for m in (Pick2Place(), GTState(), Transporter(),
-                                                  Oracle(), OracleChoice())}
+METHODS: dict[str, Method] = {m.name: m for m in (Pick2Place(), Pick2PlaceOracleShell(),
+                                                  GTState(), Transporter(), Oracle(),
+                                                  OracleChoice())}
 """Every method by name."""
-TRAIN_METHODS = tuple(name for name, m in METHODS.items() if m.trains)
+TRAIN_METHODS = tuple(name for name, m in METHODS.items() if m.trains and not m.checkpoint_of)
+"""The methods ``p2p-bench train`` takes (an ablation evaluated on another method's
+checkpoints trains nothing of its own)."""
 
 __all__ = ["METHODS", "TRAIN_METHODS", "Method", "TrainRequest", "get_method"]
 

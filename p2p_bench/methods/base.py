@@ -67,11 +67,21 @@ class Method(ABC):
     """Whether a training can start from an earlier checkpoint's weights (``--init``)."""
     loss_name: str = "loss"
     """What its training loss is called in :meth:`describe`."""
+    shell: str = ""
+    """The object shell it decides on (Pick2Place's candidates): ``learned``, the UNet of a
+    ``p2p-bench train-shell`` checkpoint given at evaluation (``--shell-checkpoint``), or
+    ``oracle``, the true mesh; empty: a method that builds no shell."""
+    checkpoint_of: str = ""
+    """Another method whose checkpoints this one evaluates (an ablation of it at test time):
+    it trains nothing of its own, and ``p2p-bench run`` shares that method's checkpoint."""
 
     def train(self, req: TrainRequest, out: Path, progress: bool = True) -> dict[str, Any]:
         """Train on ``req`` and write the checkpoint to ``out``; the run's metrics."""
         if not self.trains:
             raise UserError(f"{self.name} needs no training; evaluate it directly")
+        if self.checkpoint_of:
+            raise UserError(f"{self.name} evaluates {self.checkpoint_of}'s checkpoints: train "
+                            f"--method {self.checkpoint_of}")
         if req.init and not self.continues:
             raise UserError(f"{self.name} trains from fresh weights only; drop --init")
         if req.refit_of and not self.continues:
@@ -93,10 +103,27 @@ class Method(ABC):
         """:meth:`train` once the request is checked."""
 
     @abstractmethod
-    def decider(self, task: str, checkpoint: Path | None
+    def decider(self, task: str, checkpoint: Path | None, shell_checkpoint: Path | None = None
                 ) -> tuple[Decider, dict[str, Any]]:
         """The method's decider for ``task`` and the checkpoint's record (``training``,
-        ``seeds``; empty for a method without one)."""
+        ``seeds``; empty for a method without one); ``shell_checkpoint`` for a method whose
+        :attr:`shell` is ``learned`` (:meth:`check_shell_checkpoint`)."""
+
+    def check_shell_checkpoint(self, shell_checkpoint: Path | str | None) -> None:
+        """A one-line error unless a shell checkpoint is given exactly where the method's
+        :attr:`shell` is ``learned``, and exists."""
+        if self.shell != "learned":
+            if shell_checkpoint:
+                raise UserError(f"{self.name} decides on no learned shell; drop "
+                                f"--shell-checkpoint")
+            return
+        if not shell_checkpoint:
+            raise UserError(f"{self.name} decides on the learned shell: give --shell-checkpoint "
+                            f"(p2p-bench train-shell makes one), or evaluate --method "
+                            f"{self.name}-oracle-shell for the true shell")
+        if not Path(shell_checkpoint).is_file():
+            raise UserError(f"--shell-checkpoint {shell_checkpoint}: no such file (p2p-bench "
+                            f"train-shell makes one)")
 
     def defaults(self) -> dict[str, Any]:
         """The method's defaults for the overridable :class:`TrainRequest` values."""

@@ -4,8 +4,9 @@ Test episodes are those of the ``test`` split (:func:`p2p_data.seeding.episode_s
 never share a seed with training episodes; episode ``i`` is the same scene whatever else
 runs (``split="train"`` runs the training split's instead: a checkpoint on the scenes it
 learnt from). Methods (:data:`METHODS`): a Pick2Place, GT-State MLP or TransporterNet-SE(3)
-checkpoint, ``oracle`` (the task's demonstrator) or ``oracle-choice`` (ground truth's
-choice among Pick2Place's candidates).
+checkpoint (Pick2Place on the learned shell of a ``--shell-checkpoint``, or
+``pick2place-oracle-shell``, the same checkpoint on the true shell), ``oracle`` (the task's
+demonstrator) or ``oracle-choice`` (ground truth's choice among Pick2Place's candidates).
 
 Each row (:data:`COLUMNS`) holds the method, the table (task), the setting, the number of
 demonstrations and the training seed (from the checkpoint), the episode index and seed,
@@ -62,6 +63,9 @@ class EvalConfig:
     """``test`` (the table's episodes) or ``train``: the training split's first episodes,
     the scenes a demonstration-trained checkpoint learnt from (the ladder's rung between
     ``oracle-choice`` and the test scenes)."""
+    shell_checkpoint: str = ""
+    """The learned shell's UNet (``p2p-bench train-shell``) for a method that decides on it
+    (Pick2Place); empty for every other (:meth:`Method.check_shell_checkpoint`)."""
 
     def __post_init__(self) -> None:
         require(self.episodes >= 1, f"episodes must be >= 1, got {self.episodes}")
@@ -90,7 +94,8 @@ def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
 def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool = True
              ) -> list[dict[str, Any]]:
     """Run every test episode (module docstring); rows written to ``out`` (CSV)."""
-    decider, ckpt = get_method(cfg.method).decider(cfg.task, checkpoint)
+    decider, ckpt = get_method(cfg.method).decider(
+        cfg.task, checkpoint, Path(cfg.shell_checkpoint) if cfg.shell_checkpoint else None)
     gen = cfg.gen_config()
     task_cfg = gen.task_config()
     lib, rows = gen.task_spec.library(task_cfg) or ObjectLibrary("hull"), []

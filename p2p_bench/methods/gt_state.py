@@ -113,6 +113,7 @@ class GTState(Method):
         return train_gt_state(list(req.data), req.episodes, req.seed, int(steps), out,
                               progress=progress, lr=lr, task=req.task)
 
-    def decider(self, task: str, checkpoint: Path | None) -> tuple[Decider, dict[str, Any]]:
+    def decider(self, task: str, checkpoint: Path | None, shell_checkpoint: Path | None = None
+                ) -> tuple[Decider, dict[str, Any]]:
         gt, ckpt = load_gt_state(need_checkpoint(self.name, checkpoint))
         return gt_state_decider(gt), ckpt

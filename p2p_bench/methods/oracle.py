@@ -32,7 +32,8 @@ class Oracle(_Untrained):
 
     name = "oracle"
 
-    def decider(self, task: str, checkpoint: Path | None) -> tuple[Decider, dict[str, Any]]:
+    def decider(self, task: str, checkpoint: Path | None, shell_checkpoint: Path | None = None
+                ) -> tuple[Decider, dict[str, Any]]:
         return demonstrator_decider(), {"training": {}, "seeds": {}}
 
     def check_task(self, task: str) -> None:
@@ -45,7 +46,8 @@ class OracleChoice(_Untrained):
 
     name = "oracle-choice"
 
-    def decider(self, task: str, checkpoint: Path | None) -> tuple[Decider, dict[str, Any]]:
+    def decider(self, task: str, checkpoint: Path | None, shell_checkpoint: Path | None = None
+                ) -> tuple[Decider, dict[str, Any]]:
         cfg = CandidateConfig.for_task(task)
         return oracle_choice_decider(cfg), {"training": {}, "seeds": {},
                                             "candidates": to_dict(cfg)}

@@ -56,6 +56,7 @@ from p2p_data.store.episodes import Store, read_arrays
 from p2p_data.tasks import TASKS, get_task
 from p2p_data.tasks.agent_input import from_store
 from p2p_models.checkpoints import load_affordance, save_affordance
+from p2p_models.object.shell_net import LearnedShell
 from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
 from p2p_models.pick2place.candidates import CandidateConfig, Candidates, make_candidates
 from p2p_models.pick2place.data_parallel import current_world, process_group
@@ -478,6 +479,7 @@ class Pick2Place(Method):
     name = "pick2place"
     learns_online = True
     continues = True
+    shell = "learned"
 
     def defaults(self) -> dict[str, Any]:
         d = AffordanceTrainConfig()
@@ -498,10 +500,19 @@ class Pick2Place(Method):
             metrics = train_pick2place(cfg, out, progress)
         return {**metrics, "is_main": world.is_main}
 
-    def decider(self, task: str, checkpoint: Path | None) -> tuple[Decider, dict[str, Any]]:
+    def decider(self, task: str, checkpoint: Path | None, shell_checkpoint: Path | None = None
+                ) -> tuple[Decider, dict[str, Any]]:
+        """The checkpoint's policy on the object shell :attr:`shell` names: the learned
+        UNet of ``shell_checkpoint`` (loaded once; it sees the object view's depth and mask
+        only) or the true mesh."""
         model, ckpt = load_affordance(need_checkpoint(self.name, checkpoint))
-        cand = trained_candidates(task, ckpt["training"])
-        return model_decider(model, cand), {**ckpt, "candidates": to_dict(cand)}
+        self.check_shell_checkpoint(shell_checkpoint)
+        cand, predictor = trained_candidates(task, ckpt["training"]), None
+        if self.shell == "learned":
+            cand = replace(cand, shell="learned", shell_checkpoint=str(shell_checkpoint))
+            predictor = LearnedShell.from_checkpoint(Path(str(shell_checkpoint)))
+        return (model_decider(model, cand, shell_predictor=predictor),
+                {**ckpt, "candidates": to_dict(cand)})
 
     def describe(self, m: dict[str, Any], out: Path) -> str:
         stop = m["stop"]
@@ -520,3 +531,13 @@ class Pick2Place(Method):
                 f"({m['failed_demos']} failed demos, {m['unlabelled']} without a label); "
                 f"{loss}{extra}; {m['seconds']:.0f} s on {m['processes']} process(es); "
                 f"checkpoint {out}")
+
+
+class Pick2PlaceOracleShell(Pick2Place):
+    """The ablation of Pick2Place's learned shell: the same checkpoints decided on the
+    object's true shell (the mesh ray-cast through the object view's mask), which is how
+    they were trained (labels and kernels from stored demonstrations)."""
+
+    name = "pick2place-oracle-shell"
+    shell = "oracle"
+    checkpoint_of = "pick2place"

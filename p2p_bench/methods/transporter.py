@@ -113,7 +113,8 @@ class Transporter(Method):
         return train_transporter(list(req.data), req.task, req.episodes, req.seed, train, out,
                                  progress=progress)
 
-    def decider(self, task: str, checkpoint: Path | None) -> tuple[Decider, dict[str, Any]]:
+    def decider(self, task: str, checkpoint: Path | None, shell_checkpoint: Path | None = None
+                ) -> tuple[Decider, dict[str, Any]]:
         checkpoint = need_checkpoint(self.name, checkpoint)
         tn, ckpt = load_transporter(checkpoint)
         trained = ckpt["training"].get("task")

@@ -10,13 +10,15 @@
   scaled to the episode's range) laid over it and the chosen pixel marked; the title gives
   the outcome.
 * ``training_curves.png``: every training cell's loss per optimiser step, from the loss log
-  beside its checkpoint (``checkpoints/<table>/<cell>.losses.csv``), one panel per table.
+  beside its checkpoint (``checkpoints/<table>/<cell>.losses.csv``), one panel per table and
+  method (each method's loss on its own scale).
 
 Headless (matplotlib's Agg backend).
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -221,15 +223,25 @@ def heldout_curves(runs: Path) -> dict[str, dict[str, list[tuple[int, float]]]]:
     return out
 
 
+def cell_method(cell: str) -> str:
+    """The method of a training cell's name (``pick2place-n10-s0`` -> ``pick2place``)."""
+    return re.sub(r"(-n\d+)?-s\d+$", "", cell)
+
+
 def training_curves(runs: Path, path: Path) -> plt.Figure | None:
-    """Draw every cell's loss against steps, one panel per table (log scale where all
+    """Draw every cell's loss against steps, one panel per table and method (each method's
+    loss has its own scale: a GT-State NLL goes negative; log scale where all of a panel's
     losses are positive), with held-out losses as markers; None when no checkpoint has a
     loss log."""
     curves, held = loss_curves(runs), heldout_curves(runs)
-    if not curves:
+    panels: dict[tuple[str, str], dict[str, list[float]]] = {}
+    for table, cells in curves.items():
+        for name, losses in cells.items():
+            panels.setdefault((table, cell_method(name)), {})[name] = losses
+    if not panels:
         return None
-    fig, axes = plt.subplots(1, len(curves), figsize=(5.0 * len(curves), 3.4), squeeze=False)
-    for ax, (table, cells) in zip(axes[0], curves.items(), strict=True):
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4), squeeze=False)
+    for ax, ((table, method), cells) in zip(axes[0], panels.items(), strict=True):
         for name, losses in cells.items():
             line, = ax.plot(np.arange(len(losses)), losses, label=name, linewidth=0.8)
             points = held.get(table, {}).get(name)
@@ -237,7 +249,7 @@ def training_curves(runs: Path, path: Path) -> plt.Figure | None:
                 ax.plot(*zip(*points, strict=True), "o-", color=line.get_color(),
                         markersize=2.5, linewidth=0.6, label=f"{name} held-out")
         positive = all(x > 0 for losses in cells.values() for x in losses)
-        ax.set(xlabel="optimiser step", ylabel="loss", title=table,
+        ax.set(xlabel="optimiser step", ylabel="loss", title=f"{table}: {method}",
                yscale="log" if positive else "linear")
         ax.legend(fontsize=6)
     fig.tight_layout()

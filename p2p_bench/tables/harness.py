@@ -12,12 +12,16 @@ The runs folder (``--runs``)::
     run.json                                the profile; a run with another profile refuses
     data/<task>-<setting>-train/            episode stores (p2p-gen's format), made or reused
     checkpoints/<table>/<cell>.pt           one per training cell
+    checkpoints/shell_unet.pt               the learned shell's UNet (train-shell), which
+                                            Pick2Place's evaluations decide on
     checkpoints/<table>/<cell>.losses.csv   its loss per optimiser step
     rows/<table>/<method>/<setting>-<cell>.csv   per-episode rows (+ .json: the eval config)
     rows/<table>/<rung>/<setting>-<rung>.csv     the ladder's rows (oracle, oracle-choice)
     rows/<table>/<method>/<column>.skip.json     a cell that could not be computed, and why
 
-The ladder's rungs (:data:`p2p_bench.tables.paper.LADDER`) train on nothing: a run
+A method that evaluates another's checkpoints (:attr:`Method.checkpoint_of`: the
+``pick2place-oracle-shell`` ablation) has its own rows and shares that method's checkpoint,
+trained once. The ladder's rungs (:data:`p2p_bench.tables.paper.LADDER`) train on nothing: a run
 evaluates them first, on the same test episodes, where the task allows them
 (:func:`run_ladder`).
 
@@ -39,6 +43,7 @@ from pathlib import Path
 
 from p2p_bench.methods import get_method
 from p2p_bench.methods.evaluation import EvalConfig, evaluate
+from p2p_bench.micro.shell import run_train_shell
 from p2p_bench.tables.paper import COLUMNS, LADDER, METHOD_ORDER, PAPER_TABLES
 from p2p_bench.tables.profiles import Profile
 from p2p_data.config import to_dict
@@ -69,6 +74,11 @@ class TrainCell:
         n = f"-n{self.n_demos}" if PAPER_TABLES[self.table].demos else ""
         return f"{self.method}{n}-s{self.seed}"
 
+    @property
+    def trained_as(self) -> str:
+        """The method whose checkpoint the cell evaluates (itself, or the one it ablates)."""
+        return get_method(self.method).checkpoint_of or self.method
+
     def column(self, setting: str) -> str:
         column = PAPER_TABLES[self.table].column(setting, self.n_demos)
         assert column is not None, (self.table, setting, self.n_demos)
@@ -88,7 +98,31 @@ def rows_path(runs: Path, cell: TrainCell, setting: str) -> Path:
 
 
 def checkpoint_path(runs: Path, cell: TrainCell) -> Path:
-    return runs / "checkpoints" / cell.table / f"{cell.name}.pt"
+    trained = TrainCell(cell.table, cell.trained_as, cell.n_demos, cell.seed)
+    return runs / "checkpoints" / cell.table / f"{trained.name}.pt"
+
+
+def shell_path(runs: Path) -> Path:
+    return runs / "checkpoints" / "shell_unet.pt"
+
+
+def needs_shell(cells: list[TrainCell]) -> bool:
+    """Whether any of ``cells`` decides on the learned shell."""
+    return any(get_method(c.method).shell == "learned" for c in cells)
+
+
+def train_shell(runs: Path, profile: Profile, progress: bool, say: Callable[[str], None]
+                ) -> Path:
+    """The runs folder's learned shell UNet, trained unless it exists (aside, renamed)."""
+    out = shell_path(runs)
+    if not out.exists():
+        say(f"train the learned shell: {profile.shell_objects} synthetic objects x "
+            f"{profile.shell_views} views, {profile.shell_steps} steps")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        part = out.with_suffix(".part")
+        run_train_shell(profile.shell_config(), part, progress)
+        os.replace(part, out)
+    return out
 
 
 def skip_path(runs: Path, table: str, method: str, column: str) -> Path:
@@ -162,18 +196,20 @@ def train_cell(cell: TrainCell, store: Path, profile: Profile, out: Path,
     """Train one cell's checkpoint into ``out`` (written aside, then renamed)."""
     part = out.with_suffix(".part")
     part.parent.mkdir(parents=True, exist_ok=True)
-    get_method(cell.method).train(profile.train_request(cell.method, cell.table, str(store),
-                                                        cell.n_demos, cell.seed),
-                                  part, progress)
+    get_method(cell.trained_as).train(profile.train_request(
+        cell.trained_as, cell.table, str(store), cell.n_demos, cell.seed), part, progress)
     os.replace(part, out)
 
 
 def evaluate_cell(cell: TrainCell, setting: str, ckpt: Path, profile: Profile, out: Path,
-                  progress: bool, objects: TestObjects = TestObjects()) -> None:
-    """Evaluate one checkpoint on one setting's test episodes into ``out`` (aside, renamed)."""
+                  progress: bool, objects: TestObjects = TestObjects(),
+                  shell: Path | None = None) -> None:
+    """Evaluate one checkpoint on one setting's test episodes into ``out`` (aside, renamed);
+    ``shell``: the learned shell's UNet, for a method that decides on it."""
     part = out.with_suffix(".part")
     cfg = EvalConfig(task=cell.table, setting=setting, episodes=profile.test_episodes,
-                     method=cell.method, test_set=objects.test_set, ycb_root=objects.ycb_root)
+                     method=cell.method, test_set=objects.test_set, ycb_root=objects.ycb_root,
+                     shell_checkpoint=str(shell) if shell else "")
     evaluate(cfg, ckpt, part, progress)
     os.replace(part, out)
 
@@ -239,8 +275,9 @@ def _train_or_skip(cell: TrainCell, store: Path, profile: Profile, runs: Path,
 
 def _evaluate_setting(cell: TrainCell, setting: str, profile: Profile, runs: Path,
                       progress: bool, objects: TestObjects) -> None:
+    shell = shell_path(runs) if needs_shell([cell]) else None
     evaluate_cell(cell, setting, checkpoint_path(runs, cell), profile,
-                  rows_path(runs, cell, setting), progress, objects)
+                  rows_path(runs, cell, setting), progress, objects, shell)
     # an earlier run's reason for this cell's emptiness no longer holds
     skip_path(runs, cell.table, cell.method, cell.column(setting)).unlink(missing_ok=True)
 
@@ -265,22 +302,40 @@ def run_cell(cell: TrainCell, store: Path, profile: Profile, runs: Path,
     return counts
 
 
+def run_cells(cells: list[TrainCell], store: Path, profile: Profile, runs: Path,
+              objects: TestObjects = TestObjects(), progress: bool = False
+              ) -> dict[str, int]:
+    """:func:`run_cell` for each of ``cells`` in turn (cells sharing one checkpoint: the
+    first trains it), their counts summed."""
+    counts = {"run": 0, "cached": 0, "skipped": 0, "left": 0}
+    for cell in cells:
+        for key, n in run_cell(cell, store, profile, runs, objects, progress).items():
+            counts[key] += n
+    return counts
+
+
 def _on_cluster(scheduler: str, todo: list[TrainCell], store: Path, profile: Profile,
                 runs: Path, objects: TestObjects, say: Callable[[str], None],
                 counts: dict[str, int]) -> dict[str, int]:
-    """Every cell of ``todo`` as one task on the cluster's workers, reported as they end."""
+    """The cells of ``todo`` as tasks on the cluster's workers, one per checkpoint (an
+    ablation's cell runs after the cell that trains its checkpoint), reported as they
+    end."""
     from distributed import as_completed
 
+    groups: dict[Path, list[TrainCell]] = {}
+    for c in todo:
+        groups.setdefault(checkpoint_path(runs, c), []).append(c)
     start = time.perf_counter()
     with dask_client(scheduler) as client:
-        futures = {client.submit(run_cell, c, store, profile, runs, objects, pure=False,
-                                 key=f"p2p-cell-{c.table}-{c.name}-{id(todo)}"): c
-                   for c in todo}
+        futures = {client.submit(run_cells, cells, store, profile, runs, objects, pure=False,
+                                 key=f"p2p-cell-{cells[0].table}-{cells[0].name}-{id(todo)}"):
+                   cells for cells in groups.values()}
         for k, future in enumerate(as_completed(futures), 1):
             got = future.result()
             for key, n in got.items():
                 counts[key] += n
-            say(f"[{k}/{len(todo)}] {futures[future].name} on {todo[0].table}: "
+            names = " + ".join(c.name for c in futures[future])
+            say(f"[{k}/{len(groups)}] {names} on {todo[0].table}: "
                 f"{got['run']} evaluations run, {got['skipped']} skipped (elapsed "
                 f"{_hms(time.perf_counter() - start)})")
     return counts
@@ -344,7 +399,8 @@ def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...]
     """Every cell of ``table`` (module docstring); counts of stages run, cached, skipped and
     left for a later run. ``objects``: the test episodes' object set (validated up front).
     ``scheduler``: run each cell (training, then its evaluations) as one task on that Dask
-    cluster, whose workers must reach ``runs`` at the same path; ``hours`` is then refused."""
+    cluster, whose workers must reach ``runs`` at the same path; ``hours`` is then refused.
+    Pick2Place's learned shell is trained here first, where a planned cell decides on it."""
     _check_table(table, profile, methods)
     if scheduler and hours is not None:
         raise UserError("--hours bounds a local run; on a cluster every cell runs at once")
@@ -363,6 +419,8 @@ def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...]
     if not todo:
         return counts
     store = train_store(runs, table, profile, progress, scheduler)
+    if needs_shell(todo):
+        train_shell(runs, profile, progress, say)
     if scheduler:
         return _on_cluster(scheduler, todo, store, profile, runs.absolute(), objects, say,
                            counts)

@@ -11,14 +11,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-METHOD_ORDER = ("gt-state", "transporter", "pick2place")
-"""The paper's methods, the ones the harness trains, in the paper's order."""
+METHOD_ORDER = ("gt-state", "transporter", "pick2place", "pick2place-oracle-shell")
+"""The paper's methods in its order (Pick2Place on the learned shell, as the paper), then
+the ablation of Pick2Place's shell (the same checkpoints on the true shell; no paper
+value): the rows the harness trains and evaluates."""
 LADDER = ("oracle", "oracle-choice")
 """The rungs above the methods (:mod:`p2p_bench.methods.oracle`): no training, no demo count;
 a row of theirs counts in every demo column of its setting."""
 REPORT_ORDER = (*LADDER, *METHOD_ORDER)
 METHOD_LABELS = {"gt-state": "GT-State MLP", "transporter": "TransporterNet-SE(3)",
-                 "pick2place": "Pick2Place", "oracle": "Oracle (demonstrator)",
+                 "pick2place": "Pick2Place",
+                 "pick2place-oracle-shell": "Pick2Place, oracle shell (ablation)",
+                 "oracle": "Oracle (demonstrator)",
                  "oracle-choice": "Oracle-choice (ground truth over Pick2Place's candidates)"}
 
 BLOCK_DEMOS = (1, 10, 100)
@@ -80,6 +84,7 @@ PAPER = {
         "pick2place": {"fully_accessible": 89, "limited_workspace": 78},
     },
 }
-"""``PAPER[table][method][column]``: the paper's success rate (%)."""
+"""``PAPER[table][method][column]``: the paper's success rate (%); a method or rung the
+paper does not report has no entry."""
 TABLES = tuple(PAPER_TABLES)
 TABLE_FILES = {name: t.file for name, t in PAPER_TABLES.items()}

@@ -18,16 +18,18 @@ episodes; a cell with N demos trains on its first N. The shelf's stored attempts
 train-split store of ``shelf_episodes`` scenes with ``shelf_attempts`` explorer attempts
 each (sparse reward); Pick2Place also does ``shelf_online`` episodes of epsilon-greedy trial
 and error. Every method's test episodes are the first ``test_episodes`` of the test split
-(seeds never shared with training).
+(seeds never shared with training). Pick2Place decides on the learned shell of one UNet
+per runs folder, trained on ``shell_objects`` synthetic shapes (never the task's objects).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from p2p_bench.methods import TrainRequest, get_method
 from p2p_data.config import require
 from p2p_data.tasks import get_task
+from p2p_models.object.shell_net import ShellTrainConfig
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,11 @@ class Profile:
     shelf_online: int = 40
     shelf_updates: int = 10
     epsilon: float = 0.3
+    shell_objects: int = 200
+    """The learned shell's UNet (``p2p-bench train-shell``, one per runs folder, which
+    Pick2Place decides on): synthetic training objects, views of each, optimiser steps."""
+    shell_views: int = 8
+    shell_steps: int = 2000
 
     def __post_init__(self) -> None:
         require(bool(self.demos) and all(n >= 1 for n in self.demos),
@@ -63,12 +70,20 @@ class Profile:
                 "shelf_online and shelf_updates must be >= 0")
         require(0.0 <= self.epsilon <= 1.0, f"epsilon must be in [0, 1], got {self.epsilon}")
 
+    def shell_config(self) -> ShellTrainConfig:
+        """How the runs folder's learned shell is trained (the train-shell defaults but for
+        the sizes)."""
+        d = ShellTrainConfig()
+        return replace(d, steps=self.shell_steps, data=replace(
+            d.data, objects=self.shell_objects, views=self.shell_views))
+
     def train_request(self, method: str, task: str, store: str, n_demos: int, seed: int
                       ) -> TrainRequest:
         """What a training cell of ``method`` trains on: a demos task's first ``n_demos``
         episodes, or every stored attempt (and, for a method that learns online,
         ``shelf_online`` episodes of trial and error)."""
         demos = get_task(task).learns_from_demos
+        method = get_method(method).checkpoint_of or method
         steps = {"pick2place": self.pick2place_steps, "gt-state": self.gt_state_steps,
                  "transporter": self.transporter_steps}[method]
         online = self.shelf_online if get_method(method).learns_online and not demos else 0
@@ -82,7 +97,8 @@ PROFILES = {
     "smoke": Profile("smoke", demos=(1,), test_episodes=1, pick2place_steps=2,
                      pick2place_batch=1, gt_state_steps=20, transporter_steps=2,
                      transporter_augment=False, shelf_episodes=1, shelf_attempts=3,
-                     shelf_online=1, shelf_updates=1),
+                     shelf_online=1, shelf_updates=1, shell_objects=2, shell_views=1,
+                     shell_steps=2),
     "cpu": Profile("cpu", test_episodes=100, pick2place_steps=3000),
     "paper": Profile("paper", test_episodes=100, pick2place_steps=4000,
                      gt_state_steps=20000, transporter_steps=20000, shelf_episodes=100,

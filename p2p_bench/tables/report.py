@@ -6,7 +6,8 @@ its reason). Rows outside the tables' cells (5 demos, a parallel-jaw setting) ar
 left out. Above the paper's three methods sit the ladder's rungs, ``oracle`` (the task's
 demonstrator) and ``oracle-choice`` (ground truth over Pick2Place's candidates): they train
 on nothing, so a row of theirs counts in every demo column of its setting, and they have no
-paper value.
+paper value. Below them sits the ablation ``pick2place-oracle-shell`` (Pick2Place's
+checkpoints on the true shell instead of the learned one), also without a paper value.
 
 A cell is (table, method, column). Block insertion's column is the test setting and the
 number of demonstrations (``ID_10``); the shelf's is its setting (``fully_accessible``).
@@ -16,7 +17,7 @@ its 95% Wilson interval is on the pooled counts, and the paper's value and the d
 ``note`` says why: the harness's reason where it recorded one, otherwise that no rows exist.
 
 Outputs (in ``--out``): ``table1_block_insertion.csv`` and ``table2_shelf.csv`` (rows: the
-three methods; columns as the paper's; success %, one decimal, empty where not computed) and
+rungs, the three methods and the ablation; columns as the paper's; success %, one decimal, empty where not computed) and
 ``results_long.csv`` (one row per cell, :data:`LONG_COLUMNS`). Rows are pooled with a
 pandas ``groupby`` and the tables written from the long frame with ``pivot``.
 """

@@ -16,8 +16,8 @@ from p2p_data.errors import UserError
 
 
 def test_the_registry_holds_the_paper_s_methods_and_the_oracles():
-    assert list(METHODS) == ["pick2place", "gt-state", "transporter", "oracle",
-                             "oracle-choice"]
+    assert list(METHODS) == ["pick2place", "pick2place-oracle-shell", "gt-state",
+                             "transporter", "oracle", "oracle-choice"]
     assert EVAL_METHODS == tuple(METHODS)
     assert TRAIN_METHODS == ("pick2place", "gt-state", "transporter")
     assert all(m.name == name for name, m in METHODS.items())
@@ -61,7 +61,7 @@ class _Recorder(Method):
         Path(out).write_bytes(b"checkpoint")
         return {}
 
-    def decider(self, task, checkpoint):
+    def decider(self, task, checkpoint, shell_checkpoint=None):
         raise NotImplementedError
 
 
@@ -89,3 +89,32 @@ def test_pick2place_learns_online_only_where_the_task_learns_by_trial_and_error(
     assert (shelf.online_episodes, shelf.episodes) == (cpu.shelf_online, -1)
     assert (block.online_episodes, block.episodes) == (0, 10)
     assert (block.steps, block.batch) == (cpu.pick2place_steps, cpu.pick2place_batch)
+
+
+def test_the_oracle_shell_ablation_evaluates_pick2place_s_checkpoints_and_trains_none():
+    m = get_method("pick2place-oracle-shell")
+    assert (m.checkpoint_of, m.shell, get_method("pick2place").shell) == ("pick2place",
+                                                                          "oracle", "learned")
+    with pytest.raises(UserError, match="evaluates pick2place's checkpoints: train --method "
+                                        "pick2place"):
+        m.train(TrainRequest("block-insertion", ("x",)), Path("o.pt"))
+    steps = PROFILES["cpu"].train_request("pick2place-oracle-shell", "block-insertion", "s",
+                                          10, 0).steps
+    assert steps == PROFILES["cpu"].pick2place_steps
+
+
+@pytest.mark.parametrize(("name", "shell", "match"), [
+    ("pick2place", "", "decides on the learned shell: give --shell-checkpoint"),
+    ("pick2place", "missing.pt", "--shell-checkpoint missing.pt: no such file"),
+    ("pick2place-oracle-shell", "x.pt", "decides on no learned shell; drop --shell-checkpoint"),
+    ("transporter", "x.pt", "decides on no learned shell; drop --shell-checkpoint")])
+def test_a_shell_checkpoint_is_asked_for_exactly_where_the_shell_is_learned(name, shell,
+                                                                           match):
+    with pytest.raises(UserError, match=match):
+        get_method(name).check_shell_checkpoint(shell)
+
+
+def test_the_learned_shell_s_checkpoint_is_accepted_where_it_exists(tmp_path):
+    (tmp_path / "s.pt").write_bytes(b"")
+    get_method("pick2place").check_shell_checkpoint(tmp_path / "s.pt")
+    get_method("pick2place-oracle-shell").check_shell_checkpoint("")

@@ -14,6 +14,7 @@ from p2p_data.cli.gen import main as gen_main
 from p2p_data.seeding import episode_seed
 from p2p_data.store.episodes import open_store
 from p2p_models.checkpoints import load_affordance
+from p2p_models.object.shell_net import LearnedShell
 from p2p_models.pick2place.candidates import CandidateConfig
 
 
@@ -33,7 +34,16 @@ def demos(tmp_path_factory):
     return out
 
 
-def test_train_then_evaluate_block_insertion(demos, tmp_path, capsys):
+@pytest.fixture(scope="module")
+def shell(tmp_path_factory):
+    """A learned shell's UNet, trained a token 2 steps (what it predicts is not checked)."""
+    out = tmp_path_factory.mktemp("shell") / "shell_unet.pt"
+    assert bench_main(["train-shell", "--objects", "2", "--views", "1", "--steps", "2",
+                       "--out", str(out)]) == 0
+    return out
+
+
+def test_train_then_evaluate_block_insertion(demos, shell, tmp_path, capsys, monkeypatch):
     ckpt = tmp_path / "p2p.pt"
     assert bench_main(["train", "--task", "block-insertion", "--data", str(demos),
                        "--episodes", "3", "--steps", "2", "--batch", "1", "--seed", "4",
@@ -52,10 +62,17 @@ def test_train_then_evaluate_block_insertion(demos, tmp_path, capsys):
     assert meta["metrics"]["stop"]["stopped"] == "max_steps"  # 2 steps: no plateau yet
 
     rows_csv = tmp_path / "rows.csv"
-    assert bench_main(["evaluate", "--task", "block-insertion", "--setting", "id",
-                       "--episodes", "1", "--checkpoint", str(ckpt), "--out", str(rows_csv),
-                       "--no-progress"]) == 0
+    args = ["evaluate", "--task", "block-insertion", "--setting", "id", "--episodes", "1",
+            "--checkpoint", str(ckpt), "--out", str(rows_csv), "--no-progress"]
+    assert bench_main(args) == 2  # Pick2Place decides on the learned shell: which one?
+    assert "give --shell-checkpoint" in capsys.readouterr().err and not rows_csv.exists()
+    calls = []
+    predict = LearnedShell.predict_exit
+    monkeypatch.setattr(LearnedShell, "predict_exit",
+                        lambda self, *a: calls.append(1) or predict(self, *a))
+    assert bench_main([*args, "--shell-checkpoint", str(shell)]) == 0
     assert "success" in capsys.readouterr().out
+    assert calls == [1]  # the object's shell came from the UNet, once for the episode
     rows = list(csv.DictReader(rows_csv.open()))
     assert tuple(rows[0]) == COLUMNS and len(rows) == 1
     r = rows[0]
@@ -65,8 +82,21 @@ def test_train_then_evaluate_block_insertion(demos, tmp_path, capsys):
     assert r["success"] in ("0", "1") and float(r["decision_s"]) > 0
     saved = json.loads(rows_csv.with_suffix(".json").read_text())
     assert saved["eval"]["episodes"] == 1 and saved["checkpoint"] == str(ckpt)
+    assert saved["eval"]["shell_checkpoint"] == str(shell)
+    assert (saved["candidates"]["shell"], saved["candidates"]["shell_checkpoint"]) == \
+        ("learned", str(shell))
     assert saved["candidates"]["hide_support"] is True
     assert saved["candidates"]["view_on_content"] is True
+
+    # the ablation: the same checkpoint on the true shell, no UNet
+    assert bench_main([*args, "--method", "pick2place-oracle-shell"]) == 0
+    assert calls == [1]
+    r = next(csv.DictReader(rows_csv.open()))
+    assert (r["method"], r["n_demos"], r["train_seed"]) == ("pick2place-oracle-shell", "3",
+                                                            "4")
+    saved = json.loads(rows_csv.with_suffix(".json").read_text())
+    assert (saved["candidates"]["shell"], saved["candidates"]["shell_checkpoint"]) == \
+        ("oracle", None)
 
 
 def test_a_checkpoint_is_decided_with_the_views_it_was_trained_on():

@@ -31,7 +31,7 @@ def test_success_against_demos_draws_computed_cells_only():
     tn = curves[("transporter", "ood")]
     assert (tn.demos, tn.success, tn.high) == ([100], [100.0], [100.0])
     assert curves[("gt-state", "id")].demos == []  # no cells, no curve
-    assert len(curves) == 6  # 3 methods x ID/OOD; the shelf cell is not Table I's
+    assert len(curves) == 8  # 3 methods and 1 ablation x ID/OOD; the shelf's is not Table I's
 
 
 def test_success_against_demos_is_written(tmp_path):
@@ -91,15 +91,24 @@ def test_the_checkpoint_with_most_demos_is_drawn(tmp_path):
 
 def test_training_curves_plot_each_checkpoint_s_loss_log(tmp_path):
     from p2p_bench.methods.trainer import write_loss_log
-    from p2p_bench.tables.figures import loss_curves, training_curves
+    from p2p_bench.tables.figures import cell_method, loss_curves, training_curves
 
     d = tmp_path / "checkpoints" / "block-insertion"
     write_loss_log(d / "pick2place-n10-s0.pt", [3.0, 2.0, 1.5])
     write_loss_log(d / "gt-state-n10-s0.part", [-1.0, -2.0])  # written aside, then renamed
     assert loss_curves(tmp_path) == {"block-insertion": {"gt-state-n10-s0": [-1.0, -2.0],
                                                          "pick2place-n10-s0": [3.0, 2.0, 1.5]}}
+    write_loss_log(d / "pick2place-n100-s0.pt", [4.0, 1.0])
     fig = training_curves(tmp_path, tmp_path / "c.png")
-    lines = {ln.get_label(): list(ln.get_ydata()) for ln in fig.axes[0].get_lines()}
-    assert lines == {"gt-state-n10-s0": [-1.0, -2.0], "pick2place-n10-s0": [3.0, 2.0, 1.5]}
-    assert fig.axes[0].get_yscale() == "linear"  # a negative NLL: no log axis
+    # a panel per method, each on its own scale
+    assert [ax.get_title() for ax in fig.axes] == ["block-insertion: gt-state",
+                                                   "block-insertion: pick2place"]
+    lines = [{ln.get_label(): list(ln.get_ydata()) for ln in ax.get_lines()}
+             for ax in fig.axes]
+    assert lines == [{"gt-state-n10-s0": [-1.0, -2.0]},
+                     {"pick2place-n10-s0": [3.0, 2.0, 1.5], "pick2place-n100-s0": [4.0, 1.0]}]
+    # a negative NLL: no log axis; Pick2Place's positive losses: a log axis
+    assert [ax.get_yscale() for ax in fig.axes] == ["linear", "log"]
+    assert cell_method("pick2place-oracle-shell-n10-s3") == "pick2place-oracle-shell"
+    assert cell_method("transporter-s0") == "transporter"
     assert training_curves(tmp_path / "empty", tmp_path / "d.png") is None

@@ -2,6 +2,7 @@
 
 import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ from p2p_bench.tables.harness import (
     plan,
     rows_path,
     run_table,
+    shell_path,
     skip_unplanned,
     write_skip,
 )
@@ -27,10 +29,15 @@ from p2p_data.seeding import episode_seed
 
 def test_plan_orders_cells_and_names_them():
     cells = plan("block-insertion", PROFILES["cpu"], METHOD_ORDER, (0, 1))
-    assert len(cells) == 3 * 3 * 2
+    assert len(cells) == 4 * 3 * 2  # 3 methods and the ablation, 3 demo counts, 2 seeds
     assert cells[0] == TrainCell("block-insertion", "gt-state", 1, 0)
     assert [c.n_demos for c in cells] == sorted(c.n_demos for c in cells)
-    assert cells[-1].name == "pick2place-n100-s1" and cells[-1].column("ood") == "OOD_100"
+    assert cells[-1].name == "pick2place-oracle-shell-n100-s1"
+    assert cells[-1].column("ood") == "OOD_100"
+    # the ablation's cell shares Pick2Place's checkpoint; its rows are its own
+    assert checkpoint_path(Path("r"), cells[-1]) == checkpoint_path(Path("r"), cells[-3])
+    assert cells[-3].name == "pick2place-n100-s1"
+    assert rows_path(Path("r"), cells[-1], "id").name == "id-pick2place-oracle-shell-n100-s1.csv"
     shelf = plan("shelf", PROFILES["cpu"], ("transporter",), (3,))
     assert shelf == [TrainCell("shelf", "transporter", 0, 3)]
     assert shelf[0].name == "transporter-s3"
@@ -87,6 +94,16 @@ def test_block_smoke_run_writes_every_cell_and_report_fills_table1(block_runs, t
             assert (r["method"], r["setting"], r["n_demos"], r["train_seed"]) == \
                 (cell.method, setting, "1", "0")
             assert int(r["episode_seed"]) == episode_seed(0, "block-insertion", "test", 0)
+    # Pick2Place decides on the runs folder's learned shell; its ablation, on the same
+    # checkpoint, on the true shell
+    learned, oracle = (json.loads(rows_path(block_runs, TrainCell("block-insertion", m, 1, 0),
+                                            "id").with_suffix(".json").read_text())
+                       for m in ("pick2place", "pick2place-oracle-shell"))
+    assert learned["checkpoint"] == oracle["checkpoint"]
+    assert learned["candidates"]["shell_checkpoint"] == str(shell_path(block_runs))
+    assert (learned["candidates"]["shell"], oracle["candidates"]["shell"]) == ("learned",
+                                                                               "oracle")
+    assert shell_path(block_runs).exists()
     assert bench_main(["report", "--runs", str(block_runs), "--out", str(tmp_path)]) == 0
     t1 = _csv(tmp_path / "table1_block_insertion.csv")
     for row in t1[1:3]:  # the ladder: no demos, so every demo column holds its rows
@@ -111,14 +128,14 @@ def test_a_rerun_keeps_finished_stages_and_resumes_a_missing_one(block_runs, cap
     assert bench_main(["run", "--table", "block-insertion", "--profile", "smoke", "--runs",
                        str(block_runs), "--no-progress"]) == 0
     out = capsys.readouterr().out
-    assert "1 evaluations run, 9 kept from earlier runs" in out  # 4 of them the ladder's
+    assert "1 evaluations run, 11 kept from earlier runs" in out  # 4 of them the ladder's
     assert "evaluate transporter-n1-s0 on block-insertion ood" in out
     assert "train transporter-n1-s0" not in out  # its checkpoint is kept
     assert checkpoint_path(block_runs, cell).stat().st_mtime_ns == ckpt_time
     assert rows_path(block_runs, cell, "ood").exists()
     assert bench_main(["run", "--table", "block-insertion", "--profile", "smoke", "--runs",
                        str(block_runs), "--no-progress"]) == 0
-    assert "0 evaluations run, 10 kept" in capsys.readouterr().out
+    assert "0 evaluations run, 12 kept" in capsys.readouterr().out
 
 
 def test_an_hours_budget_leaves_stages_for_a_later_run(tmp_path):
@@ -136,7 +153,8 @@ def test_shelf_smoke_run_and_report_fills_table2(tmp_path, capsys):
     t2 = _csv(runs / "table2_shelf.csv")
     assert [r[0] for r in t2[1:]] == [
         "Oracle (demonstrator)", "Oracle-choice (ground truth over Pick2Place's candidates)",
-        "GT-State MLP", "TransporterNet-SE(3)", "Pick2Place"]
+        "GT-State MLP", "TransporterNet-SE(3)", "Pick2Place",
+        "Pick2Place, oracle shell (ablation)"]
     assert t2[5][1] in ("0.0", "100.0") and t2[5][2] in ("0.0", "100.0")  # Pick2Place ran
     long = {(r["method"], r["column"]): r
             for r in csv.DictReader(open(runs / "results_long.csv")) if r["table"] == "shelf"}
@@ -195,7 +213,7 @@ def test_a_table_on_a_dask_cluster_gives_the_local_run_s_rows(block_runs, tmp_pa
                            "--runs", str(runs), "--scheduler", cluster.scheduler_address,
                            "--no-progress"]) == 0
         out = capsys.readouterr().out
-        assert "10 evaluations run, 0 kept" in out and "[3/3]" in out
+        assert "12 evaluations run, 0 kept" in out and "[3/3]" in out  # 3 checkpoints
         assert _rows_without_timing(runs) == _rows_without_timing(block_runs)
         for cell in plan("block-insertion", PROFILES["smoke"], METHOD_ORDER, (0,)):
             assert loss_log_path(checkpoint_path(runs, cell)).exists()
@@ -203,7 +221,7 @@ def test_a_table_on_a_dask_cluster_gives_the_local_run_s_rows(block_runs, tmp_pa
         assert bench_main(["run", "--table", "block-insertion", "--profile", "smoke",
                            "--runs", str(runs), "--scheduler", cluster.scheduler_address,
                            "--no-progress"]) == 0
-        assert "0 evaluations run, 10 kept" in capsys.readouterr().out
+        assert "0 evaluations run, 12 kept" in capsys.readouterr().out
 
 
 def test_hours_are_refused_on_a_cluster(tmp_path, capsys):

@@ -71,7 +71,8 @@ def test_every_cell_interval_and_paper_value(runs, tmp_path):
     assert [f.name for f in files] == ["table1_block_insertion.csv", "table2_shelf.csv",
                                        "results_long.csv"]
     long = list(csv.DictReader(open(tmp_path / "out" / "results_long.csv")))
-    assert tuple(long[0]) == LONG_COLUMNS and len(long) == 5 * 6 + 5 * 2
+    # 2 rungs, 3 methods and 1 ablation, in 6 + 2 columns
+    assert tuple(long[0]) == LONG_COLUMNS and len(long) == 6 * 6 + 6 * 2
     for row in long:
         key = (row["table"], row["method"], row["column"])
         paper = PAPER[key[0]].get(key[1], {}).get(key[2])
@@ -101,14 +102,16 @@ def test_tables_are_in_the_papers_layout(runs, tmp_path):
                    "", "", ""],
                   ["GT-State MLP", "", "", "100.0", "", "", ""],
                   ["TransporterNet-SE(3)", "50.0", "", "", "", "", ""],
-                  ["Pick2Place", "", "15.0", "", "", "0.0", ""]]
+                  ["Pick2Place", "", "15.0", "", "", "0.0", ""],
+                  ["Pick2Place, oracle shell (ablation)", "", "", "", "", "", ""]]
     t2 = list(csv.reader(open(tmp_path / "out" / "table2_shelf.csv")))
     assert t2 == [["method", "fully_accessible", "limited_workspace"],
                   ["Oracle (demonstrator)", "", ""],
                   ["Oracle-choice (ground truth over Pick2Place's candidates)", "", ""],
                   ["GT-State MLP", "", ""],
                   ["TransporterNet-SE(3)", "100.0", ""],
-                  ["Pick2Place", "", "0.0"]]
+                  ["Pick2Place", "", "0.0"],
+                  ["Pick2Place, oracle shell (ablation)", "", ""]]
 
 
 def test_report_command_prints_markdown_with_reasons(runs, tmp_path, capsys):
@@ -151,6 +154,6 @@ def test_the_committed_tables_are_what_the_committed_rows_give(tmp_path):
     for name in ("cpu", "cpu-parallel-jaw"):
         runs = Path(__file__).resolve().parents[3] / "results" / name
         cells, files, _ = report(runs, tmp_path / name)
-        assert len(cells) == 40
+        assert len(cells) == 48
         for f in files:
             assert f.read_bytes() == (runs / f.name).read_bytes(), (name, f.name)
