@@ -17,9 +17,10 @@ its 95% Wilson interval is on the pooled counts, and the paper's value and the d
 ``note`` says why: the harness's reason where it recorded one, otherwise that no rows exist.
 
 Outputs (in ``--out``): ``table1_block_insertion.csv`` and ``table2_shelf.csv`` (rows: the
-rungs, the three methods and the ablation; columns as the paper's; success %, one decimal, empty where not computed) and
-``results_long.csv`` (one row per cell, :data:`LONG_COLUMNS`). Rows are pooled with a
-pandas ``groupby`` and the tables written from the long frame with ``pivot``.
+rungs, the three methods and the ablation; columns as the paper's; success %, one decimal,
+empty where not computed) and ``results_long.csv`` (one row per cell,
+:data:`LONG_COLUMNS`). Rows are pooled with a pandas ``groupby`` and the tables written
+from the long frame with ``pivot``.
 """
 
 from __future__ import annotations
