@@ -52,7 +52,12 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     tr.add_argument("--refit-of", default="", metavar="CKPT",
                     help="pick2place: skip the held-out search and refit a fresh model on "
                          "every episode for the best step count that CKPT's search found "
-                         "(CKPT: this run's data and settings, trained with --no-refit)")
+                         "(CKPT: this run's data and settings, trained with --no-refit; its "
+                         "search may be on the true shell)")
+    tr.add_argument("--shell-checkpoint", default="", metavar="PT",
+                    help="pick2place: build the training candidates on this UNet's learned "
+                         "shell (p2p-bench train-shell makes one), the one it will decide on; "
+                         "default: the true shell")
     tr.add_argument("--online", type=int, default=0, metavar="N",
                     help="episodes of online trial and error after the stored data")
     tr.add_argument("--setting", default=d.online_setting,
@@ -112,7 +117,8 @@ def _train(args: argparse.Namespace) -> None:
                        online_episodes=args.online, online_setting=args.setting,
                        epsilon=args.epsilon, updates_per_episode=args.updates,
                        tensorboard=args.tensorboard, refit=not args.no_refit,
-                       init=args.init, refit_of=args.refit_of)
+                       init=args.init, refit_of=args.refit_of,
+                       shell_checkpoint=args.shell_checkpoint)
     metrics = method.train(req, args.out, progress=not args.no_progress)
     if metrics.get("is_main", True):
         print(method.describe(metrics, args.out))

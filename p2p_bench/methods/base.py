@@ -49,6 +49,9 @@ class TrainRequest:
     refit_of: str = ""
     """Pick2Place: an earlier ``--no-refit`` checkpoint whose held-out search gives the step
     count; only the refit on every episode runs (empty: search here)."""
+    shell_checkpoint: str = ""
+    """Pick2Place: train on the learned shell of this UNet (``p2p-bench train-shell``), the
+    one it decides on, not the true mesh's (empty)."""
     tensorboard: str = ""
     """A folder to write the loss curve to as TensorBoard scalars (empty: none); the CSV
     beside the checkpoint is always written."""
@@ -87,6 +90,8 @@ class Method(ABC):
         if req.refit_of and not self.continues:
             raise UserError(f"{self.name} has no held-out search to refit from; drop "
                             f"--refit-of")
+        if req.shell_checkpoint and self.shell != "learned":
+            raise UserError(f"{self.name} builds no object shell; drop --shell-checkpoint")
         if req.online_episodes and not self.learns_online:
             raise UserError(f"{self.name} learns from stored attempts only; drop --online")
         if not req.data and not req.online_episodes:

@@ -26,6 +26,7 @@ identities and the training metrics.
 
 from __future__ import annotations
 
+import hashlib
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -125,6 +126,9 @@ class TrainRunConfig:
     """A checkpoint of this run's settings trained with ``--no-refit`` whose held-out search
     gives the step count: only the refit runs, a fresh model on every episode for that
     checkpoint's best step count (:func:`searched_checkpoint`); empty: search here."""
+    shell_checkpoint: str = ""
+    """The UNet (``p2p-bench train-shell``) whose learned shell the training candidates are
+    built on, as at evaluation (:attr:`Pick2Place.shell`); empty: the true mesh's shell."""
 
     def __post_init__(self) -> None:
         require(self.task in TASKS, f"task must be one of {', '.join(TASKS)}, got "
@@ -142,9 +146,16 @@ class TrainRunConfig:
                 "fit's best weights: add --no-refit")
         require(not (self.refit_of and (self.init or not self.refit)), "--refit-of runs "
                 "the refit of an earlier search: drop --init and --no-refit")
+        require(not self.shell_checkpoint or Path(self.shell_checkpoint).is_file(),
+                f"--shell-checkpoint {self.shell_checkpoint}: no such file (p2p-bench "
+                f"train-shell makes one)")
 
     def candidates(self) -> CandidateConfig:
-        return CandidateConfig.for_task(self.task)
+        """The task's candidates, on the learned shell of ``shell_checkpoint`` if given."""
+        if not self.shell_checkpoint:
+            return CandidateConfig.for_task(self.task)
+        return CandidateConfig.for_task(self.task, shell="learned",
+                                        shell_checkpoint=self.shell_checkpoint)
 
     def model_config(self) -> AffordanceConfig:
         """``model`` with the task's object volume resolution and, with ``normals``, the
@@ -342,6 +353,17 @@ def _refit(model: AffordanceModel, every: list[MapSample], steps: int, cfg: Trai
     return again, refit, check
 
 
+def file_sha256(path: Path | str) -> str:
+    """The hex SHA-256 of a file's bytes (a shell checkpoint's identity)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _without_shell(candidates: dict[str, Any] | None) -> dict[str, Any]:
+    """A candidates record less the shell it was built on."""
+    return {k: v for k, v in (candidates or {}).items()
+            if k not in ("shell", "shell_checkpoint")}
+
+
 SEARCH_KEYS = ("task", "episodes", "seed", "optim", "holdout", "holdout_max", "max_labels",
                "max_error_deg", "occupied", "normals")
 """The ``TrainRunConfig`` fields a ``refit_of`` checkpoint must share with the refit (with
@@ -352,7 +374,10 @@ def searched_checkpoint(cfg: TrainRunConfig, data: TrainingData) -> tuple[Afford
                                                                           dict[str, Any]]:
     """``cfg.refit_of``'s best held-out weights and checkpoint: trained with ``--no-refit``
     on the same stores (configs and episode counts), settings (:data:`SEARCH_KEYS`), model
-    and candidates, with a held-out search that found a best step; else one line why not."""
+    and candidates, with a held-out search that found a best step; else one line why not.
+    The search may have been made on another object shell (the true one, for a refit on the
+    learned shell): its step count is a property of the demos and optimiser, and the
+    refit's record keeps both shells (``training.shell_checkpoint``, ``search_shell``)."""
     path = Path(cfg.refit_of)
     if not path.is_file() or not loss_log_path(path).is_file():
         raise UserError(f"--refit-of {path}: no such checkpoint with its loss log; give one "
@@ -363,7 +388,7 @@ def searched_checkpoint(cfg: TrainRunConfig, data: TrainingData) -> tuple[Afford
     same = (all(tr.get(k) == mine[k] for k in SEARCH_KEYS)
             and stores == [(d.config_sha256, d.episodes) for d in data.identities]
             and ckpt["config"] == to_dict(cfg.model_config())
-            and tr.get("candidates") == to_dict(cfg.candidates()))
+            and _without_shell(tr.get("candidates")) == _without_shell(to_dict(cfg.candidates())))
     if not same:
         raise UserError(f"--refit-of {path} was trained on other stores or settings than "
                         f"this run's; refit a search of the same data, demos, model and "
@@ -382,8 +407,10 @@ def _refit_searched(episodes: list[list[MapSample]], cfg: TrainRunConfig,
     stop = ckpt["metrics"]["stop"]
     every = [s for ep in episodes for s in ep]
     again, refit, check = _refit(model, every, int(stop["best_step"]), cfg, progress)
+    shell = (ckpt["training"].get("candidates") or {}).get("shell", "oracle")
     return Fitted(again if check["kept"] == "refit" else model, [], Plateau(cfg.plateau),
-                  refit, check, search={"checkpoint": cfg.refit_of, "stop": stop})
+                  refit, check, search={"checkpoint": cfg.refit_of, "stop": stop,
+                                        "shell": shell})
 
 
 def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> dict[str, Any]:
@@ -419,13 +446,15 @@ def train_pick2place(cfg: TrainRunConfig, out: Path, progress: bool = True) -> d
                            stop=search.get("stop") or watch.summary(len(losses)),
                            refit=refit is not None, refit_check=fitted.check,
                            init=_init_record(cfg.init),
-                           refit_of=search.get("checkpoint"))
+                           refit_of=search.get("checkpoint"), search_shell=search.get("shell"))
     if world.is_main:
         write_loss_log(out, losses, dict(watch.curve), refit, kept_refit, before)
         n_demos = counts["episodes"] if cfg.data else 0
         save_affordance(out, model, {"train": cfg.seed}, data.identities,
                         {**to_dict(cfg), "n_demos": n_demos,
-                         "candidates": to_dict(cfg.candidates())}, metrics)
+                         "candidates": to_dict(cfg.candidates()),
+                         "shell_sha256": (file_sha256(cfg.shell_checkpoint)
+                                          if cfg.shell_checkpoint else "")}, metrics)
     return metrics
 
 
@@ -495,7 +524,7 @@ class Pick2Place(Method):
                              online_episodes=req.online_episodes,
                              online_setting=req.online_setting, epsilon=req.epsilon,
                              updates_per_episode=req.updates_per_episode, init=req.init,
-                             refit_of=req.refit_of)
+                             refit_of=req.refit_of, shell_checkpoint=req.shell_checkpoint)
         with process_group() as world:
             metrics = train_pick2place(cfg, out, progress)
         return {**metrics, "is_main": world.is_main}
@@ -507,6 +536,12 @@ class Pick2Place(Method):
         only) or the true mesh."""
         model, ckpt = load_affordance(need_checkpoint(self.name, checkpoint))
         self.check_shell_checkpoint(shell_checkpoint)
+        trained_on = ckpt["training"].get("shell_sha256", "")
+        if self.shell == "learned" and trained_on and file_sha256(str(shell_checkpoint)) \
+                != trained_on:
+            raise UserError(f"{checkpoint} was trained on the learned shell of another UNet "
+                            f"than --shell-checkpoint {shell_checkpoint}; give the one it "
+                            f"was trained on ({ckpt['training']['shell_checkpoint']})")
         cand, predictor = trained_candidates(task, ckpt["training"]), None
         if self.shell == "learned":
             cand = replace(cand, shell="learned", shell_checkpoint=str(shell_checkpoint))

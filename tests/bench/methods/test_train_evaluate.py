@@ -99,6 +99,41 @@ def test_train_then_evaluate_block_insertion(demos, shell, tmp_path, capsys, mon
         ("oracle", None)
 
 
+def test_a_checkpoint_trained_on_the_learned_shell_is_decided_on_that_shell_only(
+        demos, shell, tmp_path, capsys, monkeypatch):
+    import hashlib
+
+    calls = []
+    predict = LearnedShell.predict_exit
+    monkeypatch.setattr(LearnedShell, "predict_exit",
+                        lambda self, *a: calls.append(1) or predict(self, *a))
+    ckpt = tmp_path / "learned.pt"
+    assert bench_main(["train", "--task", "block-insertion", "--data", str(demos),
+                       "--episodes", "2", "--steps", "1", "--batch", "1", "--no-refit",
+                       "--shell-checkpoint", str(shell), "--out", str(ckpt),
+                       "--no-progress"]) == 0
+    assert calls == [1, 1]  # each demonstration's candidates on the UNet's shell
+    training = load_affordance(ckpt)[1]["training"]
+    assert (training["candidates"]["shell"], training["candidates"]["shell_checkpoint"]) == \
+        ("learned", str(shell))
+    assert training["shell_sha256"] == hashlib.sha256(shell.read_bytes()).hexdigest()
+    other = tmp_path / "other_unet.pt"
+    other.write_bytes(shell.read_bytes() + b"x")
+    args = ["evaluate", "--task", "block-insertion", "--episodes", "1", "--checkpoint",
+            str(ckpt), "--out", str(tmp_path / "r.csv"), "--no-progress"]
+    capsys.readouterr()
+    assert bench_main([*args, "--shell-checkpoint", str(other)]) == 2
+    err = capsys.readouterr().err
+    assert "trained on the learned shell of another UNet" in err and str(shell) in err
+    assert bench_main([*args, "--shell-checkpoint", str(shell)]) == 0
+    # a method without a shell refuses one, before anything is trained
+    assert bench_main(["train", "--method", "transporter", "--task", "block-insertion",
+                       "--data", str(demos), "--shell-checkpoint", str(shell), "--out",
+                       str(tmp_path / "t.pt")]) == 2
+    assert "builds no object shell; drop --shell-checkpoint" in capsys.readouterr().err
+    assert not (tmp_path / "t.pt").exists()
+
+
 def test_a_checkpoint_is_decided_with_the_views_it_was_trained_on():
     assert trained_candidates("block-insertion", {"candidates": {"hide_support": True}}
                               ).hide_support
@@ -316,7 +351,7 @@ def test_a_training_continued_from_a_checkpoint_starts_from_its_weights_and_curv
 
 
 def test_a_refit_of_an_earlier_search_trains_afresh_for_its_best_step_count(
-        demos, tmp_path, capsys, monkeypatch):
+        demos, shell, tmp_path, capsys, monkeypatch):
     from p2p_bench.methods import pick2place as p2p
     from p2p_bench.methods.trainer import read_heldout_log, read_loss_log
     from p2p_data.errors import UserError
@@ -328,7 +363,7 @@ def test_a_refit_of_an_earlier_search_trains_afresh_for_its_best_step_count(
     held = iter([9.0, 8.0, 5.0, 7.0])
     monkeypatch.setattr(training, "heldout_loss", lambda model, samples, mine=True:
                         float(next(held)))
-    judged = iter([2.0, 1.0])  # on every episode: the search's weights, then the refit's
+    judged = iter([2.0, 1.0] * 2)  # on every episode: the search's weights, the refit's
     monkeypatch.setattr(p2p, "heldout_loss", lambda model, samples, mine=True:
                         next(judged))
 
@@ -355,6 +390,13 @@ def test_a_refit_of_an_earlier_search_trains_afresh_for_its_best_step_count(
     # a fresh model: the refit's first step is not the search's weights continued
     a, b = load_affordance(search)[0].state_dict(), load_affordance(refit)[0].state_dict()
     assert any(not torch.equal(a[k], b[k]) for k in a)
+    # the true shell's search gives the step count of a refit on the learned shell
+    learned = p2p.train_pick2place(cfg(refit=True, refit_of=str(search),
+                                       shell_checkpoint=str(shell)), tmp_path / "l.pt",
+                                   progress=False)
+    assert learned["stop"] == first["stop"] and learned["search_shell"] == "oracle"
+    assert load_affordance(tmp_path / "l.pt")[1]["training"]["candidates"]["shell"] == "learned"
+    assert len(read_loss_log(tmp_path / "l.losses.csv")) == 2 and m["search_shell"] == "oracle"
     # refused: with --no-refit or --init, another learning rate, a checkpoint that was refit
     with pytest.raises(ValueError, match="drop --init and --no-refit"):
         cfg(refit_of=str(search))
