@@ -31,8 +31,8 @@ from p2p_bench.micro.shell import (
 from p2p_bench.micro.tasks import TaskBenchConfig, format_task_timings, run_task_bench
 from p2p_bench.micro.train_step import format_train_step, run_train_step_bench
 from p2p_data.tasks import TASKS
-from p2p_models.object.shell_data import ShellDataConfig
-from p2p_models.object.shell_net import ShellTrainConfig
+from p2p_models.object.shell_data import ORIENTATIONS, ShellDataConfig
+from p2p_models.object.shell_net import ShellNetConfig, ShellTrainConfig
 
 
 def _resolution(text: str) -> tuple[int, int]:
@@ -168,6 +168,11 @@ def _add_train_shell(sub: argparse._SubParsersAction) -> None:
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     ts.add_argument("--objects", type=int, default=sd.objects, help="training objects")
     ts.add_argument("--views", type=int, default=sd.views, help="views per object")
+    ts.add_argument("--orientation", choices=ORIENTATIONS, default=sd.orientation,
+                    help="uniform: objects at uniform random rotations; resting: in their "
+                         "stable poses on a plane, turned about the vertical (as on a table)")
+    ts.add_argument("--width", type=int, default=td_.net.width,
+                    help="UNet channels at full resolution (doubling at each level)")
     ts.add_argument("--steps", type=int, default=td_.steps, help="optimisation steps")
     ts.add_argument("--batch", type=int, default=td_.batch, help="batch size")
     ts.add_argument("--seed", type=int, default=td_.seed, help="seed of data and training")
@@ -176,8 +181,10 @@ def _add_train_shell(sub: argparse._SubParsersAction) -> None:
 
 
 def _train_shell(args: argparse.Namespace) -> None:
-    data = ShellDataConfig(objects=args.objects, views=args.views, seed=args.seed)
-    cfg = ShellTrainConfig(steps=args.steps, batch=args.batch, seed=args.seed, data=data)
+    data = ShellDataConfig(objects=args.objects, views=args.views, seed=args.seed,
+                           orientation=args.orientation)
+    cfg = ShellTrainConfig(steps=args.steps, batch=args.batch, seed=args.seed, data=data,
+                           net=ShellNetConfig(width=args.width))
     s = run_train_shell(cfg, args.out)
     print(f"trained on {s['samples']} shells of {s['objects']} synthetic objects in "
           f"{s['seconds']:.0f} s; loss {1000 * s['loss_first_m']:.2f} -> "
@@ -196,12 +203,14 @@ def _add_eval_shell(sub: argparse._SubParsersAction) -> None:
                     default="ycb-like", help="object set (its test split)")
     es.add_argument("--objects", type=int, default=30, help="objects")
     es.add_argument("--views", type=int, default=4, help="views per object")
+    es.add_argument("--orientation", choices=ORIENTATIONS, default="uniform",
+                    help="how the held-out objects are turned (as train-shell's option)")
     es.set_defaults(func=_eval_shell)
 
 
 def _eval_shell(args: argparse.Namespace) -> None:
     data = ShellDataConfig(set_name=args.set_name, split="test", objects=args.objects,
-                           views=args.views, seed=1)
+                           views=args.views, seed=1, orientation=args.orientation)
     print(format_scores(run_eval_shell(args.checkpoint, data), data))
 
 

@@ -1,11 +1,15 @@
 """Training and test data for shell predictors: exact shells of objects from random views.
 
-Each sample is one object (from a named set, :mod:`p2p_data.assets.object_sets`) at a uniform random
-orientation, seen by the object-view camera (:class:`p2p_data.sim.object_view.ObjectViewConfig`
-intrinsics) from a random direction above it (elevation U[``elevation_deg``]) at a distance
-U[``distance``], looking at its centre of mass. The shell is ray cast exactly
-(:func:`p2p_models.object.shell.render_shell`): entry depth, exit depth, mask. Everything is drawn
-from one Generator; sample ``j`` of object ``i`` uses ``[seed, i, j]``.
+Each sample is one object (from a named set, :mod:`p2p_data.assets.object_sets`) at a random
+orientation (``orientation``: ``uniform`` over all rotations, or ``resting``: one of the
+object's stable poses on a horizontal plane, drawn by its quasi-static probability
+(:func:`trimesh.poses.compute_stable_poses`), turned by a uniform yaw about the vertical, as an
+object lies on the table of the tasks' object view), seen by the object-view camera
+(:class:`p2p_data.sim.object_view.ObjectViewConfig` intrinsics) from a random direction above it
+(elevation U[``elevation_deg``]) at a distance U[``distance``], looking at its centre of mass.
+The shell is ray cast exactly (:func:`p2p_models.object.shell.render_shell`): entry depth, exit
+depth, mask. Everything is drawn from one Generator; sample ``j`` of object ``i`` uses ``[seed,
+i, j]``.
 
 For the network, images are cut to a ``crop`` x ``crop`` window centred on the mask's
 bounding box (zero outside the image): :func:`crop_window`, :func:`to_inputs`.
@@ -16,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import trimesh
 from tqdm import tqdm
 
 from p2p_data.assets.meshes import prepare_mesh
@@ -28,6 +33,8 @@ from p2p_models.object.shell import render_shell
 
 DEPTH_SCALE = 0.1
 """Metres per network unit: relative depths and thicknesses are divided by it."""
+ORIENTATIONS = ("uniform", "resting")
+"""How a sample's object is turned (module docstring)."""
 
 
 @dataclass(frozen=True)
@@ -42,8 +49,12 @@ class ShellDataConfig:
     elevation_deg: tuple[float, float] = (30.0, 85.0)
     crop: int = 96
     seed: int = 0
+    orientation: str = "uniform"
+    """One of :data:`ORIENTATIONS` (module docstring)."""
 
     def __post_init__(self) -> None:
+        require(self.orientation in ORIENTATIONS, f"orientation must be one of "
+                f"{', '.join(ORIENTATIONS)}, got {self.orientation!r}")
         require(self.objects >= 1 and self.views >= 1, "objects and views must be >= 1")
         require(self.crop % 8 == 0 and self.crop >= 32, "crop must be a multiple of 8, >= 32")
 
@@ -113,8 +124,35 @@ def to_inputs(entry: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return np.stack([mask.astype(np.float32), rel.astype(np.float32)]), ref
 
 
-def _sample(mesh, rng: np.random.Generator, cfg: ShellDataConfig):
-    m = mesh.copy().apply_transform(make_transform(random_rotation(rng)))
+Poses = tuple[np.ndarray, np.ndarray]
+"""A mesh's stable poses: (P, 3, 3) rotations and their (P,) probabilities (summing to 1)."""
+
+
+def stable_rotations(mesh: trimesh.Trimesh) -> Poses:
+    """The rotations that rest ``mesh`` (centred at its COM) on a horizontal plane, and
+    how likely each is (:func:`trimesh.poses.compute_stable_poses`; one upright pose, of
+    probability 1, where it finds none)."""
+    transforms, probs = trimesh.poses.compute_stable_poses(mesh)
+    if len(transforms) == 0 or not np.sum(probs) > 0:
+        return np.eye(3)[None], np.ones(1)
+    probs = np.asarray(probs, dtype=float)
+    return np.asarray(transforms)[:, :3, :3], probs / probs.sum()
+
+
+def sample_rotation(rng: np.random.Generator, poses: Poses | None) -> np.ndarray:
+    """(3, 3): uniform over all rotations (``poses`` None), or a stable pose drawn by its
+    probability, turned by a uniform yaw about world z."""
+    if poses is None:
+        return random_rotation(rng)
+    rots, probs = poses
+    yaw = rng.uniform(-np.pi, np.pi)
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ rots[
+        rng.choice(len(rots), p=probs)]
+
+
+def _sample(mesh, rng: np.random.Generator, cfg: ShellDataConfig, poses: Poses | None):
+    m = mesh.copy().apply_transform(make_transform(sample_rotation(rng, poses)))
     el = np.radians(rng.uniform(*cfg.elevation_deg))
     az = rng.uniform(-np.pi, np.pi)
     dist = rng.uniform(*cfg.distance)
@@ -133,8 +171,9 @@ def make_samples(cfg: ShellDataConfig, progress: bool = False) -> ShellSamples:
                                   disable=not progress)):
         raw, scale = load_object(cfg.set_name, name)
         mesh = prepare_mesh(raw, name, scale).mesh
+        poses = stable_rotations(mesh) if cfg.orientation == "resting" else None
         for j in range(cfg.views):
-            e, x, m, tl = _sample(mesh, np.random.default_rng([cfg.seed, i, j]), cfg)
+            e, x, m, tl = _sample(mesh, np.random.default_rng([cfg.seed, i, j]), cfg, poses)
             if m.sum() < 10:
                 continue
             entry.append(e)

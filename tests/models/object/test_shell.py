@@ -8,7 +8,15 @@ import trimesh
 from p2p_data.camera import Intrinsics, look_at
 from p2p_data.errors import UserError
 from p2p_models.object.shell import OracleShell, Shell, reconstruct, render_shell
-from p2p_models.object.shell_data import ShellDataConfig, crop, crop_window, make_samples, uncrop
+from p2p_models.object.shell_data import (
+    ShellDataConfig,
+    crop,
+    crop_window,
+    make_samples,
+    sample_rotation,
+    stable_rotations,
+    uncrop,
+)
 from p2p_models.object.shell_net import (
     LearnedShell,
     ShellNetConfig,
@@ -70,6 +78,30 @@ def test_samples_are_exact_shells(tiny_samples):
     assert (s.exit[s.mask] >= s.entry[s.mask]).all() and (s.entry[~s.mask] == 0).all()
     again = make_samples(ShellDataConfig(objects=3, views=2, crop=64))
     assert again.entry.tobytes() == s.entry.tobytes()  # same seed, same bytes
+
+
+def test_a_resting_box_lies_on_a_face_most_often_its_largest():
+    box = trimesh.creation.box((0.10, 0.06, 0.02))
+    rots, probs = stable_rotations(box)
+    assert np.isclose(probs.sum(), 1.0) and len(rots) >= 3
+    heights = [np.ptp((box.vertices @ R.T)[:, 2]) for R in rots]
+    assert np.isclose(heights[int(np.argmax(probs))], 0.02)  # flat on its 10 x 6 face
+    rng, widths = np.random.default_rng(0), []
+    for _ in range(30):
+        v = box.vertices @ sample_rotation(rng, (rots, probs)).T
+        assert np.min(np.abs(np.ptp(v[:, 2]) - np.array([0.10, 0.06, 0.02]))) < 1e-9
+        widths.append(np.ptp(v[:, 0]))
+    assert np.ptp(widths) > 0.02  # turned about the vertical by a random yaw
+
+
+def test_resting_samples_are_seeded_and_differ_from_uniform_ones(tiny_samples):
+    cfg = ShellDataConfig(objects=3, views=2, crop=64, orientation="resting")
+    a, b = make_samples(cfg), make_samples(cfg)
+    assert a.entry.tobytes() == b.entry.tobytes()
+    assert a.entry.shape == tiny_samples.entry.shape
+    assert a.entry.tobytes() != tiny_samples.entry.tobytes()
+    with pytest.raises(UserError, match="orientation must be one of uniform, resting"):
+        ShellDataConfig(orientation="upright")
 
 
 def test_unet_shapes_and_non_negative_thickness():
