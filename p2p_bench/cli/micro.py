@@ -169,8 +169,9 @@ def _add_train_shell(sub: argparse._SubParsersAction) -> None:
     ts.add_argument("--objects", type=int, default=sd.objects, help="training objects")
     ts.add_argument("--views", type=int, default=sd.views, help="views per object")
     ts.add_argument("--orientation", choices=ORIENTATIONS, default=sd.orientation,
-                    help="uniform: objects at uniform random rotations; resting: in their "
-                         "stable poses on a plane, turned about the vertical (as on a table)")
+                    help="resting: objects in their stable poses on a plane, turned "
+                         "about the vertical (as on a table); uniform: at uniform random "
+                         "rotations (every UNet before 2026-12-20)")
     ts.add_argument("--width", type=int, default=td_.net.width,
                     help="UNet channels at full resolution (doubling at each level)")
     ts.add_argument("--steps", type=int, default=td_.steps, help="optimisation steps")
@@ -203,7 +204,7 @@ def _add_eval_shell(sub: argparse._SubParsersAction) -> None:
                     default="ycb-like", help="object set (its test split)")
     es.add_argument("--objects", type=int, default=30, help="objects")
     es.add_argument("--views", type=int, default=4, help="views per object")
-    es.add_argument("--orientation", choices=ORIENTATIONS, default="uniform",
+    es.add_argument("--orientation", choices=ORIENTATIONS, default=ShellDataConfig().orientation,
                     help="how the held-out objects are turned (as train-shell's option)")
     es.set_defaults(func=_eval_shell)
 

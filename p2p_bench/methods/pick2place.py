@@ -541,7 +541,8 @@ class Pick2Place(Method):
                 != trained_on:
             raise UserError(f"{checkpoint} was trained on the learned shell of another UNet "
                             f"than --shell-checkpoint {shell_checkpoint}; give the one it "
-                            f"was trained on ({ckpt['training']['shell_checkpoint']})")
+                            f"was trained on (SHA-256 {trained_on[:12]}..., then at "
+                            f"{ckpt['training']['shell_checkpoint']})")
         cand, predictor = trained_candidates(task, ckpt["training"]), None
         if self.shell == "learned":
             cand = replace(cand, shell="learned", shell_checkpoint=str(shell_checkpoint))

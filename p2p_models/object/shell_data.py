@@ -49,8 +49,9 @@ class ShellDataConfig:
     elevation_deg: tuple[float, float] = (30.0, 85.0)
     crop: int = 96
     seed: int = 0
-    orientation: str = "uniform"
-    """One of :data:`ORIENTATIONS` (module docstring)."""
+    orientation: str = "resting"
+    """One of :data:`ORIENTATIONS` (module docstring); checkpoints made before the option
+    (2026-12-20) were trained ``uniform``."""
 
     def __post_init__(self) -> None:
         require(self.orientation in ORIENTATIONS, f"orientation must be one of "

@@ -149,11 +149,20 @@ def save_checkpoint(path: Path, net: ShellUNet, cfg: ShellTrainConfig, losses: l
                 "created": time.strftime("%Y-%m-%dT%H:%M:%S")}, path)
 
 
+def with_orientation(config: dict[str, Any]) -> dict[str, Any]:
+    """A saved :class:`ShellTrainConfig` dict, ``uniform`` orientation filled in where it
+    predates the option (every UNet trained before 2026-12-20)."""
+    data = config.get("data", {})
+    if "orientation" in data:
+        return config
+    return {**config, "data": {**data, "orientation": "uniform"}}
+
+
 def load_checkpoint(path: Path) -> tuple[ShellUNet, ShellTrainConfig, dict[str, Any]]:
     """The network (eval mode), its training config and the whole checkpoint dict."""
     ckpt = read_checkpoint(path, "p2p-shell-unet", "shell", "; make one with p2p-bench "
                            "train-shell")
-    cfg = from_dict(ShellTrainConfig, ckpt["config"])
+    cfg = from_dict(ShellTrainConfig, with_orientation(ckpt["config"]))
     net = ShellUNet(cfg.net)
     net.load_state_dict(ckpt["state_dict"])
     return net.eval(), cfg, ckpt

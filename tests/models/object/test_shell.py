@@ -94,12 +94,11 @@ def test_a_resting_box_lies_on_a_face_most_often_its_largest():
     assert np.ptp(widths) > 0.02  # turned about the vertical by a random yaw
 
 
-def test_resting_samples_are_seeded_and_differ_from_uniform_ones(tiny_samples):
-    cfg = ShellDataConfig(objects=3, views=2, crop=64, orientation="resting")
-    a, b = make_samples(cfg), make_samples(cfg)
-    assert a.entry.tobytes() == b.entry.tobytes()
-    assert a.entry.shape == tiny_samples.entry.shape
-    assert a.entry.tobytes() != tiny_samples.entry.tobytes()
+def test_resting_is_the_default_and_differs_from_uniform_samples(tiny_samples):
+    assert ShellDataConfig().orientation == "resting"
+    uniform = make_samples(ShellDataConfig(objects=3, views=2, crop=64, orientation="uniform"))
+    assert uniform.entry.shape == tiny_samples.entry.shape
+    assert uniform.entry.tobytes() != tiny_samples.entry.tobytes()
     with pytest.raises(UserError, match="orientation must be one of uniform, resting"):
         ShellDataConfig(orientation="upright")
 
@@ -130,6 +129,19 @@ def test_training_overfits_and_the_checkpoint_round_trips(tiny_samples, tmp_path
     shell = Shell(e, exit_, m, tiny_samples.intrinsics(0), np.eye(4))
     tsdf = shell_tsdf(shell)
     assert tsdf.values.shape == (32, 32, 32) and (tsdf.values < 0).sum() > 0
+
+
+def test_a_checkpoint_from_before_the_orientation_option_reads_as_uniform(tiny_samples,
+                                                                           tmp_path):
+    cfg = ShellTrainConfig(steps=2, batch=2, net=ShellNetConfig(width=4, levels=2),
+                           data=ShellDataConfig(objects=3, views=2, crop=64))
+    net, losses = train_shell(tiny_samples, cfg, progress=False)
+    path = tmp_path / "old.pt"
+    save_checkpoint(path, net, cfg, losses, tiny_samples, 1.0)
+    ckpt = torch.load(path, weights_only=False)
+    del ckpt["config"]["data"]["orientation"]
+    torch.save(ckpt, path)
+    assert load_checkpoint(path)[1].data.orientation == "uniform"
 
 
 def test_bad_checkpoints_are_clear_errors(tmp_path):
