@@ -11,6 +11,7 @@ rebuilds the model from its config.
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 from typing import Any
 
@@ -63,3 +64,8 @@ def load_transporter(path: Path) -> tuple[TransporterSE3, dict[str, Any]]:
 def load_affordance(path: Path) -> tuple[AffordanceModel, dict[str, Any]]:
     """The model (eval mode) and the checkpoint's other contents."""
     return load_model(path, KIND, "affordance", AffordanceModel, AffordanceConfig)
+
+
+def file_sha256(path: Path | str) -> str:
+    """The hex SHA-256 of a file's bytes (a checkpoint's identity, whatever its path)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

@@ -13,7 +13,9 @@ demonstrations and the training seed (from the checkpoint), the episode index an
 success (0/1), the outcome's reason (:data:`p2p_data.store.schema.REASONS`, or
 :data:`p2p_bench.methods.rollout.NO_PLACEMENT`), the decision time (s), and Ravens' looser success
 criterion where the task reports one. Rows go to a CSV, with the run's config beside it
-(``.json``), and the summary gives the success rate with its 95% Wilson interval.
+(``.json``: the config, and the SHA-256 of the checkpoint and of the shell UNet decided
+with, so a row names the bytes it came from whatever path they are at later), and the
+summary gives the success rate with its 95% Wilson interval.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from p2p_data.config import require, to_dict
 from p2p_data.generation.config import GenConfig
 from p2p_data.seeding import episode_seed
 from p2p_data.version import package_version
+from p2p_models.checkpoints import file_sha256
 from p2p_models.pick2place.candidates import CandidateConfig
 
 METHODS = tuple(REGISTRY)
@@ -115,10 +118,18 @@ def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool
         bar.set_postfix(success=f"{sum(x['success'] for x in rows)}/{len(rows)}")
     write_rows(out, rows, {"eval": to_dict(cfg),
                            "checkpoint": None if checkpoint is None else str(checkpoint),
+                           "checkpoint_sha256": _sha(checkpoint),
+                           "shell_sha256": _sha(cfg.shell_checkpoint),
                            "candidates": ckpt.get("candidates",
                                                   to_dict(CandidateConfig.for_task(cfg.task))),
                            "package_version": package_version()})
     return rows
+
+
+def _sha(path: Path | str | None) -> str | None:
+    """The file's SHA-256, or None for no file: what the rows were decided with, whatever
+    path it is at later."""
+    return file_sha256(path) if path else None
 
 
 def write_rows(out: Path, rows: list[dict[str, Any]], config: dict[str, Any]) -> None:

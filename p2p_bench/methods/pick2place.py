@@ -26,7 +26,6 @@ identities and the training metrics.
 
 from __future__ import annotations
 
-import hashlib
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -56,7 +55,7 @@ from p2p_data.seeding import episode_seed
 from p2p_data.store.episodes import Store, read_arrays
 from p2p_data.tasks import TASKS, get_task
 from p2p_data.tasks.agent_input import from_store
-from p2p_models.checkpoints import load_affordance, save_affordance
+from p2p_models.checkpoints import file_sha256, load_affordance, save_affordance
 from p2p_models.object.shell_net import LearnedShell
 from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
 from p2p_models.pick2place.candidates import CandidateConfig, Candidates, make_candidates
@@ -351,11 +350,6 @@ def _refit(model: AffordanceModel, every: list[MapSample], steps: int, cfg: Trai
     check = {"fit": heldout_loss(model, every), "refit": heldout_loss(again, every)}
     check["kept"] = "refit" if check["refit"] <= check["fit"] else "fit"
     return again, refit, check
-
-
-def file_sha256(path: Path | str) -> str:
-    """The hex SHA-256 of a file's bytes (a shell checkpoint's identity)."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def _without_shell(candidates: dict[str, Any] | None) -> dict[str, Any]:

@@ -97,6 +97,7 @@ def test_train_then_evaluate_block_insertion(demos, shell, tmp_path, capsys, mon
     saved = json.loads(rows_csv.with_suffix(".json").read_text())
     assert (saved["candidates"]["shell"], saved["candidates"]["shell_checkpoint"]) == \
         ("oracle", None)
+    assert saved["shell_sha256"] is None
 
 
 def test_a_checkpoint_trained_on_the_learned_shell_is_decided_on_that_shell_only(
@@ -126,6 +127,9 @@ def test_a_checkpoint_trained_on_the_learned_shell_is_decided_on_that_shell_only
     err = capsys.readouterr().err
     assert "trained on the learned shell of another UNet" in err and str(shell) in err
     assert bench_main([*args, "--shell-checkpoint", str(shell)]) == 0
+    saved = json.loads((tmp_path / "r.json").read_text())  # the rows name the bytes used
+    assert saved["shell_sha256"] == training["shell_sha256"]
+    assert saved["checkpoint_sha256"] == hashlib.sha256(ckpt.read_bytes()).hexdigest()
     # a method without a shell refuses one, before anything is trained
     assert bench_main(["train", "--method", "transporter", "--task", "block-insertion",
                        "--data", str(demos), "--shell-checkpoint", str(shell), "--out",
