@@ -6,7 +6,10 @@ the model config, the training seeds and any training config (JSON-ready dicts),
 version, and the identity of each dataset trained on: its path, ``config_sha256`` (the
 store's identity, :mod:`p2p_data.store.episodes`) and the number of committed episodes used, so a
 result can be traced to exactly the data that made it. Loading checks the kind and
-rebuilds the model from its config.
+rebuilds the model from its config. An ensemble of affordance checkpoints
+("p2p-affordance-ensemble", :func:`save_ensemble`) holds ``members`` instead of one set of
+weights: each member's weights, config, seeds, training record, metrics, path and SHA-256;
+:func:`load_placer` reads either kind.
 """
 
 from __future__ import annotations
@@ -15,24 +18,35 @@ import hashlib
 from pathlib import Path
 from typing import Any
 
+import torch
+
+from p2p_data.config import from_dict, to_dict
+from p2p_data.errors import UserError
+from p2p_data.version import package_version
 from p2p_models.baselines.gt_state import GTStateConfig, GTStateMLP
 from p2p_models.baselines.transporter import TransporterConfig, TransporterSE3
 from p2p_models.checkpoint_file import DatasetIdentity, load_model, read_checkpoint, save_model
 from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
+from p2p_models.pick2place.ensemble import EnsembleModel
 
-__all__ = ["DatasetIdentity", "load_affordance", "load_gt_state", "load_transporter",
-           "read_checkpoint", "save_affordance", "save_gt_state", "save_model",
-           "save_transporter"]
+__all__ = ["DatasetIdentity", "load_affordance", "load_gt_state", "load_placer",
+           "load_transporter", "read_checkpoint", "save_affordance", "save_ensemble",
+           "save_gt_state", "save_model", "save_transporter"]
 
 KIND = "p2p-affordance"
 GT_STATE_KIND = "p2p-gt-state"
 TRANSPORTER_KIND = "p2p-transporter"
+ENSEMBLE_KIND = "p2p-affordance-ensemble"
+ENSEMBLE_SHARED = ("task", "episodes", "candidates", "shell_sha256")
+"""The ``training`` entries every ensemble member must share: one cell's demonstrations,
+candidates and the shell its labels came from."""
 
 
 def save_affordance(path: Path, model: AffordanceModel, seeds: dict[str, int],
                     datasets: list[DatasetIdentity], training: dict[str, Any] | None = None,
                     metrics: dict[str, Any] | None = None) -> None:
-    """Write an affordance checkpoint (module docstring)."""
+    """Write an affordance checkpoint (module docstring); an ensemble of them:
+    :func:`save_ensemble`."""
     save_model(path, KIND, model, model.cfg, seeds, datasets, training, metrics)
 
 
@@ -64,6 +78,54 @@ def load_transporter(path: Path) -> tuple[TransporterSE3, dict[str, Any]]:
 def load_affordance(path: Path) -> tuple[AffordanceModel, dict[str, Any]]:
     """The model (eval mode) and the checkpoint's other contents."""
     return load_model(path, KIND, "affordance", AffordanceModel, AffordanceConfig)
+
+
+def save_ensemble(path: Path, members: list[Path]) -> None:
+    """Write an ensemble checkpoint (:mod:`p2p_models.pick2place.ensemble`): every member's
+    weights and record, its path and SHA-256; ``training``, ``config``, ``seeds`` and
+    ``datasets`` are the first member's (all must share :data:`ENSEMBLE_SHARED` and their
+    stores). A one-line :class:`UserError` where they do not."""
+    if len(members) < 2:
+        raise UserError(f"an ensemble needs 2 or more --members, got {len(members)}")
+    loaded = [(p, *load_affordance(Path(p))) for p in members]
+    _, model0, first = loaded[0]
+    for p, model, ckpt in loaded[1:]:
+        if model.cfg != model0.cfg:
+            raise UserError(f"{p}: another model config than {members[0]}; an ensemble's "
+                            f"members share one")
+        bad = [k for k in ENSEMBLE_SHARED
+               if ckpt["training"].get(k) != first["training"].get(k)]
+        if bad or ckpt["datasets"] != first["datasets"]:
+            raise UserError(f"{p} was trained on other {', '.join(bad) or 'stores'} than "
+                            f"{members[0]}; an ensemble's members come from one cell")
+    record = [{"path": str(p), "sha256": file_sha256(p), "state_dict": m.state_dict(),
+               "config": to_dict(m.cfg), "seeds": c["seeds"], "training": c["training"],
+               "metrics": c["metrics"]} for p, m, c in loaded]
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({"kind": ENSEMBLE_KIND, "members": record, "config": to_dict(model0.cfg),
+                "seeds": first["seeds"], "datasets": [to_dict(d) for d in first["datasets"]],
+                "training": {**first["training"], "ensemble": [str(p) for p in members]},
+                "metrics": {}, "package_version": package_version()}, path)
+
+
+def load_placer(path: Path) -> tuple[AffordanceModel | EnsembleModel, dict[str, Any]]:
+    """The place model of an affordance or ensemble checkpoint (eval mode) and the
+    checkpoint's other contents (an ensemble's ``training`` is its first member's, with
+    ``ensemble`` listing the members' paths)."""
+    try:
+        raw = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception:  # missing or unreadable: load_affordance says which, in one line
+        raw = None
+    if not (isinstance(raw, dict) and raw.get("kind") == ENSEMBLE_KIND):
+        return load_affordance(path)
+    members = []
+    for m in raw["members"]:
+        model = AffordanceModel(from_dict(AffordanceConfig, m["config"]))
+        model.load_state_dict(m["state_dict"])
+        members.append(model.eval())
+    raw["datasets"] = [from_dict(DatasetIdentity, d) for d in raw["datasets"]]
+    return EnsembleModel(members).eval(), raw
 
 
 def file_sha256(path: Path | str) -> str:

@@ -26,7 +26,7 @@ from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.geometry import invert_transform, rotation_angle_deg
 from p2p_data.store.episodes import read_arrays
 from p2p_data.tasks.agent_input import from_store
-from p2p_models.checkpoints import load_affordance
+from p2p_models.checkpoints import load_placer
 from p2p_models.pick2place.candidates import make_candidates
 from p2p_models.pick2place.policy import Placement
 
@@ -59,7 +59,7 @@ def main() -> None:
                     help="place at the map's argmax pixel, not refined within its grid cell")
     args = ap.parse_args()
     a, b = (int(x) for x in args.episodes.split(":"))
-    model, meta = load_affordance(args.checkpoint)
+    model, meta = load_placer(args.checkpoint)
     store = open_training_data([args.store], TASK, -1).stores[0]
     cfg, lib, oks = trained_candidates(TASK, meta["training"]), ObjectLibrary("hull"), []
     for i in range(a, b):

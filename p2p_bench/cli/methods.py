@@ -1,4 +1,5 @@
-"""``p2p-bench train`` and ``evaluate``: any registered method (:mod:`p2p_bench.methods`)."""
+"""``p2p-bench train`` and ``evaluate``: any registered method (:mod:`p2p_bench.methods`);
+``ensemble``: Pick2Place checkpoints of one cell as one."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from p2p_bench.methods import METHODS, TRAIN_METHODS, TrainRequest, get_method
 from p2p_bench.methods.evaluation import EvalConfig, evaluate, summarise
 from p2p_data.cli.common import add_test_objects, ycb_root
 from p2p_data.generation.config import TASK_NAMES
+from p2p_models.checkpoints import save_ensemble
 from p2p_models.pick2place.training import AffordanceTrainConfig
 
 
@@ -135,7 +137,26 @@ def _evaluate(args: argparse.Namespace) -> None:
           f"{summarise(rows)}; rows {args.out}")
 
 
+def _add_ensemble(sub: argparse._SubParsersAction) -> None:
+    en = sub.add_parser("ensemble", help="make one Pick2Place checkpoint of several: the "
+                                         "mean of their logits",
+                        description="Write an ensemble checkpoint of two or more Pick2Place "
+                                    "checkpoints of one cell (same demonstrations, "
+                                    "candidates, model config and shell); evaluate takes it "
+                                    "as --checkpoint, and scores with every member.")
+    en.add_argument("--members", type=Path, nargs="+", required=True, metavar="PT",
+                    help="checkpoints made by p2p-bench train --method pick2place")
+    en.add_argument("--out", type=Path, required=True, help="the ensemble checkpoint")
+    en.set_defaults(func=_ensemble)
+
+
+def _ensemble(args: argparse.Namespace) -> None:
+    save_ensemble(args.out, list(args.members))
+    print(f"ensemble of {len(args.members)} checkpoints: {args.out}")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``train`` and ``evaluate``."""
+    """Add ``train``, ``evaluate`` and ``ensemble``."""
     _add_train(sub)
     _add_evaluate(sub)
+    _add_ensemble(sub)

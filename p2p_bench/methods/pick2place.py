@@ -55,7 +55,7 @@ from p2p_data.seeding import episode_seed
 from p2p_data.store.episodes import Store, read_arrays
 from p2p_data.tasks import TASKS, get_task
 from p2p_data.tasks.agent_input import from_store
-from p2p_models.checkpoints import file_sha256, load_affordance, save_affordance
+from p2p_models.checkpoints import file_sha256, load_affordance, load_placer, save_affordance
 from p2p_models.object.shell_net import LearnedShell
 from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
 from p2p_models.pick2place.candidates import CandidateConfig, Candidates, make_candidates
@@ -528,7 +528,7 @@ class Pick2Place(Method):
         """The checkpoint's policy on the object shell :attr:`shell` names: the learned
         UNet of ``shell_checkpoint`` (loaded once; it sees the object view's depth and mask
         only) or the true mesh."""
-        model, ckpt = load_affordance(need_checkpoint(self.name, checkpoint))
+        model, ckpt = load_placer(need_checkpoint(self.name, checkpoint))
         self.check_shell_checkpoint(shell_checkpoint)
         trained_on = ckpt["training"].get("shell_sha256", "")
         if self.shell == "learned" and trained_on and file_sha256(str(shell_checkpoint)) \

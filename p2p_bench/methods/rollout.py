@@ -49,13 +49,13 @@ from p2p_data.tasks.agent_input import AgentInput, from_scene
 from p2p_models.object.conversion import object_rotation, place_from_pixel
 from p2p_models.object.shell import ShellPredictor
 from p2p_models.object.tsdf import ObjectTooLarge
-from p2p_models.pick2place.affordance import AffordanceModel
 from p2p_models.pick2place.candidates import (
     CandidateConfig,
     Candidates,
     RefineConfig,
     make_candidates,
 )
+from p2p_models.pick2place.ensemble import PlaceModel
 from p2p_models.pick2place.ground_truth import GoalScorer
 from p2p_models.pick2place.labels import CLEARANCE
 from p2p_models.pick2place.policy import Placement, best_feasible, rank_placements
@@ -131,7 +131,7 @@ def random_placement(c: Candidates, rng: np.random.Generator) -> Placement | Non
                      T_world_O)
 
 
-def decide(model: AffordanceModel, c: Candidates, workspace: Workspace,
+def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
            rng: np.random.Generator, epsilon: float = 0.0, top: int = 200,
            refine_cfg: RefineConfig | None = None, ranked_views: int = 16,
            refine_peak: bool = True) -> tuple[Placement | None, bool, Candidates]:
@@ -160,7 +160,7 @@ def _choice(p: Placement | None, c: Candidates, explored: bool = False) -> Choic
     return Choice(Attempt(p.T_pick, p.a_insert, p.T_place), explored, p, c)
 
 
-def check_model_fits(model: AffordanceModel, c: Candidates) -> None:
+def check_model_fits(model: PlaceModel, c: Candidates) -> None:
     """A one-line error where the model was trained for other object volumes or views."""
     r, cfg = c.tsdf.values.shape[0], model.cfg
     if cfg.tsdf_resolution != r:
@@ -173,7 +173,7 @@ def check_model_fits(model: AffordanceModel, c: Candidates) -> None:
                         f"capture at the task's default resolution or retrain")
 
 
-def model_decider(model: AffordanceModel, cand_cfg: CandidateConfig, epsilon: float = 0.0,
+def model_decider(model: PlaceModel, cand_cfg: CandidateConfig, epsilon: float = 0.0,
                   shell_predictor: ShellPredictor | None = None) -> Decider:
     """The Pick2Place policy: the episode's candidates, then :func:`decide`."""
     def choose(inp: AgentInput, ws: Workspace, rng: np.random.Generator) -> Choice:

@@ -41,9 +41,9 @@ from p2p_bench.tables.report import Cell
 from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.generation.config import GenConfig
 from p2p_data.seeding import episode_seed
-from p2p_models.checkpoints import load_affordance
-from p2p_models.pick2place.affordance import AffordanceModel
+from p2p_models.checkpoints import load_placer
 from p2p_models.pick2place.candidates import CandidateConfig
+from p2p_models.pick2place.ensemble import PlaceModel
 
 
 @dataclass(frozen=True)
@@ -106,7 +106,7 @@ def success_vs_demos(cells: list[Cell], path: Path) -> Path:
 
 
 @torch.no_grad()
-def _best_map(model: AffordanceModel, r: Rollout, view: int) -> np.ndarray:
+def _best_map(model: PlaceModel, r: Rollout, view: int) -> np.ndarray:
     c = r.choice.candidates
     assert c is not None
     depth = torch.as_tensor(c.depths[view:view + 1], dtype=torch.float32)
@@ -132,7 +132,7 @@ class AffordanceRow:
     maps: list[np.ndarray]
 
 
-def affordance_rows(model: AffordanceModel, task: str, setting: str, episodes: int,
+def affordance_rows(model: PlaceModel, task: str, setting: str, episodes: int,
                     n_views: int = 4, candidates: CandidateConfig | None = None
                     ) -> list[AffordanceRow]:
     """The first ``episodes`` test episodes decided by ``model`` with ``candidates``
@@ -187,7 +187,7 @@ def draw_affordance_sheet(rows: list[AffordanceRow], title: str, path: Path,
     return fig
 
 
-def affordance_sheet(model: AffordanceModel, task: str, setting: str, episodes: int,
+def affordance_sheet(model: PlaceModel, task: str, setting: str, episodes: int,
                      path: Path, n_views: int = 4, candidates: CandidateConfig | None = None
                      ) -> Path:
     """Draw ``episodes`` test episodes' affordance maps (module docstring) to ``path``."""
@@ -268,7 +268,7 @@ def draw_figures(cells: list[Cell], runs: Path, out: Path, episodes: int = 2) ->
     for table, setting in (("block-insertion", "id"), ("shelf", "full")):
         ckpt = pick2place_checkpoint(Path(runs), table)
         if ckpt is not None:
-            model, meta = load_affordance(ckpt)
+            model, meta = load_placer(ckpt)
             files.append(affordance_sheet(model, table, setting, episodes,
                                           out / f"affordance_{table}.png",
                                           candidates=trained_candidates(table, meta["training"])))

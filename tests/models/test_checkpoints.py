@@ -5,8 +5,16 @@ import torch
 
 from p2p_data.errors import UserError
 from p2p_data.store.episodes import open_store
-from p2p_models.checkpoints import DatasetIdentity, load_affordance, save_affordance
+from p2p_models.checkpoints import (
+    DatasetIdentity,
+    file_sha256,
+    load_affordance,
+    load_placer,
+    save_affordance,
+    save_ensemble,
+)
 from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
+from p2p_models.pick2place.ensemble import EnsembleModel
 
 
 def test_round_trip_keeps_weights_config_seeds_and_data(block_store, tmp_path):
@@ -31,3 +39,41 @@ def test_other_files_are_refused(tmp_path):
     with pytest.raises(UserError, match="holds no affordance checkpoint: its kind is "
                                         "'p2p-shell-unet'"):
         load_affordance(tmp_path / "shell.pt")
+
+
+def _member(path, ident, seed, training):
+    torch.manual_seed(seed)
+    model = AffordanceModel(AffordanceConfig(view_channels=8, kernels=2))
+    save_affordance(path, model, {"train": seed}, [ident], training)
+    return model.eval()
+
+
+def test_an_ensemble_checkpoint_scores_as_its_members_mean(block_store, tmp_path):
+    ident = DatasetIdentity.of(block_store)
+    cell = {"episodes": 10, "candidates": {"n": 1}, "shell_sha256": None}
+    a = _member(tmp_path / "a.pt", ident, 0, cell)
+    b = _member(tmp_path / "b.pt", ident, 1, cell)
+    save_ensemble(tmp_path / "e.pt", [tmp_path / "a.pt", tmp_path / "b.pt"])
+    ens, ckpt = load_placer(tmp_path / "e.pt")
+    assert isinstance(ens, EnsembleModel) and ckpt["datasets"] == [ident]
+    assert ckpt["training"]["ensemble"] == [str(tmp_path / "a.pt"), str(tmp_path / "b.pt")]
+    assert [m["sha256"] for m in ckpt["members"]] == [
+        file_sha256(tmp_path / "a.pt"), file_sha256(tmp_path / "b.pt")]
+    depth, tsdf = torch.rand(1, 24, 32) + 0.5, torch.rand(2, 32, 32, 32)
+    with torch.no_grad():
+        want = (a.scores(depth, tsdf) + b.scores(depth, tsdf)) / 2
+        assert torch.allclose(ens.scores(depth, tsdf), want, atol=1e-6)
+    single, _ = load_placer(tmp_path / "a.pt")
+    assert type(single) is AffordanceModel
+
+
+def test_an_ensemble_of_two_cells_is_refused(block_store, tmp_path):
+    ident = DatasetIdentity.of(block_store)
+    _member(tmp_path / "a.pt", ident, 0, {"episodes": 10})
+    _member(tmp_path / "b.pt", ident, 1, {"episodes": 100})
+    with pytest.raises(UserError, match="trained on other episodes"):
+        save_ensemble(tmp_path / "e.pt", [tmp_path / "a.pt", tmp_path / "b.pt"])
+    with pytest.raises(UserError, match="2 or more"):
+        save_ensemble(tmp_path / "e.pt", [tmp_path / "a.pt"])
+    with pytest.raises(UserError, match="no affordance checkpoint"):
+        load_placer(tmp_path / "none.pt")

@@ -13,7 +13,7 @@ from p2p_bench.methods.pick2place import split_heldout, trained_candidates
 from p2p_data.cli.gen import main as gen_main
 from p2p_data.seeding import episode_seed
 from p2p_data.store.episodes import open_store
-from p2p_models.checkpoints import load_affordance
+from p2p_models.checkpoints import file_sha256, load_affordance
 from p2p_models.object.shell_net import LearnedShell
 from p2p_models.pick2place.candidates import CandidateConfig
 
@@ -98,6 +98,30 @@ def test_train_then_evaluate_block_insertion(demos, shell, tmp_path, capsys, mon
     assert (saved["candidates"]["shell"], saved["candidates"]["shell_checkpoint"]) == \
         ("oracle", None)
     assert saved["shell_sha256"] is None
+
+
+def test_an_ensemble_of_a_checkpoint_twice_decides_as_the_checkpoint(demos, tmp_path, capsys):
+    """``p2p-bench ensemble`` makes a checkpoint that evaluate takes as any other; the mean of
+    one model's logits twice is that model's, so the episode ends the same way."""
+    ckpt, ens = tmp_path / "p2p.pt", tmp_path / "ens.pt"
+    assert bench_main(["train", "--task", "block-insertion", "--data", str(demos),
+                       "--episodes", "3", "--steps", "2", "--batch", "1", "--out", str(ckpt),
+                       "--no-progress"]) == 0
+    assert bench_main(["ensemble", "--members", str(ckpt), str(ckpt), "--out", str(ens)]) == 0
+    rows = {}
+    for name, path in (("one", ckpt), ("two", ens)):
+        out = tmp_path / f"{name}.csv"
+        assert bench_main(["evaluate", "--method", "pick2place-oracle-shell", "--task",
+                           "block-insertion", "--episodes", "1", "--checkpoint", str(path),
+                           "--out", str(out), "--no-progress"]) == 0
+        rows[name] = [(r["episode_seed"], r["success"], r["reason"], r["n_demos"])
+                      for r in csv.DictReader(out.open())]
+        saved = json.loads(out.with_suffix(".json").read_text())
+        assert saved["checkpoint_sha256"] == file_sha256(path)
+    assert rows["one"] == rows["two"] and len(rows["one"]) == 1
+    capsys.readouterr()
+    assert bench_main(["ensemble", "--members", str(ckpt), "--out", str(ens)]) == 2
+    assert "2 or more --members" in capsys.readouterr().err
 
 
 def test_a_checkpoint_trained_on_the_learned_shell_is_decided_on_that_shell_only(

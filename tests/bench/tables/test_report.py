@@ -157,3 +157,29 @@ def test_the_committed_tables_are_what_the_committed_rows_give(tmp_path):
         assert len(cells) == 48
         for f in files:
             assert f.read_bytes() == (runs / f.name).read_bytes(), (name, f.name)
+
+
+def test_committed_rows_name_the_committed_checkpoint_they_were_decided_with():
+    """Where a committed rows file records its checkpoint's SHA-256 (since 2026-12-20), the
+    checkpoint committed for that cell in results/cpu/checkpoints is that file, byte for
+    byte, and so is the shell UNet: ``evaluate`` re-makes the cell from what is committed."""
+    from pathlib import Path
+
+    from p2p_models.checkpoints import file_sha256
+
+    runs = Path(__file__).resolve().parents[3] / "results" / "cpu"
+    checked = set()
+    for rows in sorted((runs / "rows" / "block-insertion").glob("*/*.json")):
+        saved = json.loads(rows.read_text())
+        if not saved.get("checkpoint_sha256"):
+            continue
+        cell = rows.stem.split("-", 1)[1].replace("pick2place-oracle-shell", "pick2place")
+        ckpt = runs / "checkpoints" / "block-insertion" / f"{cell}.pt"
+        assert file_sha256(ckpt) == saved["checkpoint_sha256"], rows.name
+        if saved.get("shell_sha256"):
+            assert file_sha256(runs / "checkpoints" / "shell_unet.pt") == \
+                saved["shell_sha256"], rows.name
+        checked.add(rows.name)
+    # the 100-demo cells (an ensemble since 2026-12-21) were decided with one recorded
+    assert {f"{s}-{m}-n100-s0.json" for s in ("id", "ood")
+            for m in ("pick2place", "pick2place-oracle-shell")} <= checked
