@@ -46,9 +46,11 @@ def save_model(path: Path, kind: str, model: torch.nn.Module, config: Any,
                 "package_version": package_version()}, path)
 
 
-def read_checkpoint(path: Path, kind: str, what: str, hint: str = "") -> dict[str, Any]:
-    """A ``torch.save`` dict of ``kind``; a one-line :class:`UserError` naming ``path`` if it
-    is missing, unreadable or of another kind (``hint``: how to make one)."""
+def read_checkpoint(path: Path, kind: str | tuple[str, ...], what: str, hint: str = ""
+                    ) -> dict[str, Any]:
+    """A ``torch.save`` dict of ``kind`` (or of any of a tuple of kinds); a one-line
+    :class:`UserError` naming ``path`` if it is missing, unreadable or of another kind
+    (``hint``: how to make one)."""
     path = Path(path)
     if not path.is_file():
         raise UserError(f"{path}: no {what} checkpoint there{hint}")
@@ -58,16 +60,23 @@ def read_checkpoint(path: Path, kind: str, what: str, hint: str = "") -> dict[st
         raise UserError(f"{path} is not a readable checkpoint ({type(exc).__name__}: {exc})"
                         ) from exc
     found = ckpt.get("kind") if isinstance(ckpt, dict) else None
-    if found != kind:
+    kinds = (kind,) if isinstance(kind, str) else kind
+    if found not in kinds:
         raise UserError(f"{path} holds no {what} checkpoint: its kind is {found!r}, not "
-                        f"{kind!r}")
+                        f"{' or '.join(repr(k) for k in kinds)}")
     return ckpt
 
 
 def load_model(path: Path, kind: str, what: str, model_cls: type, cfg_cls: type
                 ) -> tuple[Any, dict[str, Any]]:
     ckpt = read_checkpoint(path, kind, what)
-    model = model_cls(from_dict(cfg_cls, ckpt["config"]))
-    model.load_state_dict(ckpt["state_dict"])
     ckpt["datasets"] = [from_dict(DatasetIdentity, d) for d in ckpt["datasets"]]
-    return model.eval(), ckpt
+    return build_model(ckpt, model_cls, cfg_cls), ckpt
+
+
+def build_model(record: dict[str, Any], model_cls: type, cfg_cls: type) -> Any:
+    """The model (eval mode) of a checkpoint's (or an ensemble member's) ``config`` and
+    ``state_dict``."""
+    model = model_cls(from_dict(cfg_cls, record["config"]))
+    model.load_state_dict(record["state_dict"])
+    return model.eval()

@@ -25,7 +25,13 @@ from p2p_data.errors import UserError
 from p2p_data.version import package_version
 from p2p_models.baselines.gt_state import GTStateConfig, GTStateMLP
 from p2p_models.baselines.transporter import TransporterConfig, TransporterSE3
-from p2p_models.checkpoint_file import DatasetIdentity, load_model, read_checkpoint, save_model
+from p2p_models.checkpoint_file import (
+    DatasetIdentity,
+    build_model,
+    load_model,
+    read_checkpoint,
+    save_model,
+)
 from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
 from p2p_models.pick2place.ensemble import EnsembleModel
 
@@ -113,19 +119,12 @@ def load_placer(path: Path) -> tuple[AffordanceModel | EnsembleModel, dict[str, 
     """The place model of an affordance or ensemble checkpoint (eval mode) and the
     checkpoint's other contents (an ensemble's ``training`` is its first member's, with
     ``ensemble`` listing the members' paths)."""
-    try:
-        raw = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception:  # missing or unreadable: load_affordance says which, in one line
-        raw = None
-    if not (isinstance(raw, dict) and raw.get("kind") == ENSEMBLE_KIND):
-        return load_affordance(path)
-    members = []
-    for m in raw["members"]:
-        model = AffordanceModel(from_dict(AffordanceConfig, m["config"]))
-        model.load_state_dict(m["state_dict"])
-        members.append(model.eval())
-    raw["datasets"] = [from_dict(DatasetIdentity, d) for d in raw["datasets"]]
-    return EnsembleModel(members).eval(), raw
+    ckpt = read_checkpoint(path, (KIND, ENSEMBLE_KIND), "affordance")
+    ckpt["datasets"] = [from_dict(DatasetIdentity, d) for d in ckpt["datasets"]]
+    if ckpt["kind"] == KIND:
+        return build_model(ckpt, AffordanceModel, AffordanceConfig), ckpt
+    members = [build_model(m, AffordanceModel, AffordanceConfig) for m in ckpt["members"]]
+    return EnsembleModel(members).eval(), ckpt
 
 
 def file_sha256(path: Path | str) -> str:

@@ -77,3 +77,10 @@ def test_an_ensemble_of_two_cells_is_refused(block_store, tmp_path):
         save_ensemble(tmp_path / "e.pt", [tmp_path / "a.pt"])
     with pytest.raises(UserError, match="no affordance checkpoint"):
         load_placer(tmp_path / "none.pt")
+
+
+def test_load_placer_refuses_other_kinds_naming_both_it_reads(tmp_path):
+    torch.save({"kind": "p2p-shell-unet"}, tmp_path / "shell.pt")
+    with pytest.raises(UserError, match="its kind is 'p2p-shell-unet', not 'p2p-affordance' "
+                                        "or 'p2p-affordance-ensemble'"):
+        load_placer(tmp_path / "shell.pt")
