@@ -11,8 +11,10 @@ demonstrator) or ``oracle-choice`` (ground truth's choice among Pick2Place's can
 Each row (:data:`COLUMNS`) holds the method, the table (task), the setting, the number of
 demonstrations and the training seed (from the checkpoint), the episode index and seed,
 success (0/1), the outcome's reason (:data:`p2p_data.store.schema.REASONS`, or
-:data:`p2p_bench.methods.rollout.NO_PLACEMENT`), the decision time (s), and Ravens' looser success
-criterion where the task reports one. Rows go to a CSV, with the run's config beside it
+:data:`p2p_bench.methods.rollout.NO_PLACEMENT`), the decision time (s), and the task's
+second criterion (:data:`CRITERIA`): Ravens' looser one for block insertion
+(``ravens_success``), the strict one for the shelf (``strict_success``: no gripper contact
+either), empty elsewhere. Rows go to a CSV, with the run's config beside it
 (``.json``: the config, and the SHA-256 of the checkpoint and of the shell UNet decided
 with, so a row names the bytes it came from whatever path they are at later), and the
 summary gives the success rate with its 95% Wilson interval.
@@ -46,7 +48,13 @@ METHODS = tuple(REGISTRY)
 order); ``oracle`` and ``oracle-choice`` (:mod:`p2p_bench.methods.oracle`) need no
 checkpoint."""
 COLUMNS = ("method", "table", "setting", "n_demos", "train_seed", "episode", "episode_seed",
-           "success", "reason", "decision_s", "ravens_success")
+           "success", "reason", "decision_s", "ravens_success", "strict_success")
+LEGACY_COLUMNS = COLUMNS[:-1]
+"""Rows written before ``strict_success`` (2026-12-21): read with it empty."""
+CRITERIA = ("ravens_success", "strict_success")
+"""A task's second criterion beside ``success``, from the outcome's details where it has one
+(block insertion: Ravens' looser one; the shelf: the strict one, no gripper contact either);
+empty elsewhere."""
 
 
 @dataclass(frozen=True)
@@ -113,8 +121,7 @@ def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool
                      "train_seed": ckpt["seeds"].get("train", ""), "episode": i,
                      "episode_seed": seed, "success": int(r.success), "reason": r.reason,
                      "decision_s": round(r.decision_s, 3),
-                     "ravens_success": ("" if "ravens_success" not in details
-                                        else int(details["ravens_success"]))})
+                     **{k: "" if k not in details else int(details[k]) for k in CRITERIA}})
         bar.set_postfix(success=f"{sum(x['success'] for x in rows)}/{len(rows)}")
     write_rows(out, rows, {"eval": to_dict(cfg),
                            "checkpoint": None if checkpoint is None else str(checkpoint),
@@ -152,7 +159,9 @@ def summarise(rows: list[dict[str, Any]]) -> str:
     line = (f"success {k}/{n} = {100 * k / n:.1f}% (95% Wilson {100 * lo:.1f}-{100 * hi:.1f}%)"
             f"; decision {np.median(t):.2f} s median; outcomes: "
             + ", ".join(f"{a} {b}" for a, b in sorted(reasons.items())))
-    rav = [int(r["ravens_success"]) for r in rows if r["ravens_success"] != ""]
-    if rav:
-        line += f"; Ravens' criterion {sum(rav)}/{len(rav)}"
+    for key, label in zip(CRITERIA, ("Ravens' criterion", "strict (no gripper contact)"),
+                          strict=True):
+        got = [int(r[key]) for r in rows if r.get(key, "") != ""]
+        if got:
+            line += f"; {label} {sum(got)}/{len(got)}"
     return line

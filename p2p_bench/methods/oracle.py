@@ -1,7 +1,9 @@
 """The rungs above the method: ``oracle`` and ``oracle-choice``; nothing to train.
 
 * ``oracle``: the task's demonstrator acting on ground truth
-  (:meth:`p2p_data.tasks.base.Task.demonstration`): what the task allows at all.
+  (:meth:`p2p_data.tasks.base.Task.demonstration`): what the task allows at all. Block
+  insertion's seats the block from its goal pose; the shelf's is the ground-truth planner
+  (:mod:`p2p_data.tasks.shelf_planner`), trying its best placements until one succeeds.
 * ``oracle-choice``: ground truth choosing among Pick2Place's own candidates, with the same
   end effector, coarse views and refinement
   (:func:`p2p_bench.methods.rollout.oracle_choice_decider`): the ceiling of the action space.
@@ -38,7 +40,8 @@ class Oracle(_Untrained):
 
     def check_task(self, task: str) -> None:
         has = type(get_task(task)).demonstration is not Task.demonstration
-        require(has, f"{task} has no demonstrator yet: the oracle acts on block insertion")
+        require(has, f"{task} has no demonstrator yet: the oracle acts on block insertion "
+                     f"and the shelf")
 
 
 class OracleChoice(_Untrained):

@@ -34,7 +34,7 @@ from typing import Any
 import pandas as pd
 
 from p2p_bench.methods.evaluation import COLUMNS as ROW_COLUMNS
-from p2p_bench.methods.evaluation import wilson
+from p2p_bench.methods.evaluation import LEGACY_COLUMNS, wilson
 from p2p_bench.tables.paper import (
     COLUMNS,
     LADDER,
@@ -120,11 +120,12 @@ def read_rows(runs: Path) -> tuple[list[dict[str, str]], dict[tuple[str, str, st
     rows, seen = [], {}
     for path in sorted(root.rglob("*.csv")):
         with open(path, newline="") as f:
-            reader = csv.DictReader(f)
-            if tuple(reader.fieldnames or ()) != ROW_COLUMNS:
+            reader = csv.DictReader(f, restval="")
+            if tuple(reader.fieldnames or ()) not in (ROW_COLUMNS, LEGACY_COLUMNS):
                 raise UserError(f"{path} is not a file of result rows: its header is "
                                 f"{reader.fieldnames}, expected {list(ROW_COLUMNS)}")
             for row in reader:
+                row.setdefault("strict_success", "")
                 key = tuple(row[k] for k in ("method", "table", "setting", "n_demos",
                                               "train_seed", "episode_seed"))
                 if key in seen:

@@ -27,6 +27,11 @@ grasping and when releasing, and the unit insertion direction (world). Execution
    ``-a_insert`` (a gripper contact gives ``collision`` under ``"fail"``), then leaves.
 8. **Settle**: physics runs until everything is at rest or ``settle_steps`` pass.
 
+The gripper's own contacts from the lift on (steps 4-7) end the attempt with ``collision``
+unless ``gripper_contact="record"``: a virtual gripper (the paper's, on the shelf), whose
+contacts are only recorded (:attr:`Execution.gripper_contact`, the first one) while the held
+object's still count; its approach and grip (steps 2-3) are checked as a real gripper's.
+
 Task-specific scoring (target region, pose tolerances) happens in each task module on the
 returned :class:`Execution`.
 """
@@ -113,6 +118,9 @@ class AttemptConfig:
     slip_angle_deg: float = 5.0
     settle_steps: int = 960
     on_contact: Literal["fail", "stop"] = "fail"
+    gripper_contact: Literal["fail", "record"] = "fail"
+    """What a gripper contact from the lift on does (module docstring): ``fail`` as any
+    contact, ``record`` (a virtual gripper) only noted in the execution."""
 
     def __post_init__(self) -> None:
         require(min(self.approach, self.lift, self.backoff) >= 0, "distances must be >= 0")
@@ -121,6 +129,8 @@ class AttemptConfig:
                 "contact_tol and reach_past must be >= 0")
         require(self.lift_steps >= 1 and self.settle_steps >= 24, "too few physics steps")
         require(self.on_contact in ("fail", "stop"), "on_contact must be 'fail' or 'stop'")
+        require(self.gripper_contact in ("fail", "record"), "gripper_contact must be 'fail' "
+                "or 'record'")
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,6 +144,9 @@ class Execution:
     settled: bool = False
     stopped_early: float = 0.0
     """Distance (m) short of ``T_place`` where a guarded insertion stopped."""
+    gripper_contact: str = ""
+    """The first contact of a virtual gripper (``gripper_contact="record"``) with the scene
+    from the lift on, described; empty when it touched nothing."""
 
 
 def _line(T_end: np.ndarray, direction: np.ndarray, length: float, step: float
@@ -170,17 +183,32 @@ class _Run:
         self.others = [b for b in env.bodies() if b not in (*gripper.bodies, obj)]
         self.constraint: int | None = None
         self.T_G_obj: np.ndarray | None = None
+        self.touched = ""
+        """The first contact a virtual gripper recorded (:attr:`Execution.gripper_contact`)."""
 
     def gripper_contact(self, exclude_object: bool = False) -> tuple[int, int, float] | None:
         others = self.others if exclude_object else [*self.others, self.obj]
         return first_contact(self.env, self.gripper.bodies, others, self.cfg.contact_tol)
 
-    def carry(self, T_world_G: np.ndarray) -> tuple[int, int, float] | None:
-        """Move gripper and held object rigidly; return a contact with the rest, if any."""
+    def gripper_hit(self, where: str, exclude_object: bool = True
+                    ) -> tuple[int, int, float] | None:
+        """The gripper's contact with the scene that counts (module docstring): a real
+        gripper's; a virtual one's is recorded (the first, ``where`` it happened) and None
+        returned."""
+        hit = self.gripper_contact(exclude_object)
+        if hit is None or self.cfg.gripper_contact == "fail":
+            return hit
+        if not self.touched:
+            self.touched = f"gripper touches body {hit[1]} {where} ({hit[2]:.4f} m)"
+        return None
+
+    def carry(self, T_world_G: np.ndarray, where: str) -> tuple[int, int, float] | None:
+        """Move gripper and held object rigidly; return a contact with the rest that
+        counts, if any (the object's first)."""
         self.gripper.move(T_world_G)
         self.env.set_pose(self.obj, T_world_G @ self.T_G_obj)
-        return first_contact(self.env, (*self.gripper.bodies, self.obj), self.others,
-                        self.cfg.contact_tol)
+        hit = first_contact(self.env, (self.obj,), self.others, self.cfg.contact_tol)
+        return hit or self.gripper_hit(where)
 
     def grasp(self) -> None:
         c = self.env.client
@@ -326,7 +354,7 @@ def _lift(run: _Run, T_grip: np.ndarray) -> Execution | None:
         T[2, 3] += cfg.lift * i / cfg.lift_steps
         gripper.move(T)
         env.step()
-        hit = run.gripper_contact(exclude_object=True)
+        hit = run.gripper_hit("while lifting")
         if hit:
             return Execution("collision", f"gripper hits body {hit[1]} while lifting")
     env.step(24)
@@ -345,29 +373,29 @@ def _place(run: _Run, attempt: Attempt) -> Execution:
     reached = path[0]
     stopped = 0.0
     for k, T in enumerate(path):
-        hit = run.carry(T)
+        depth_in = float(np.linalg.norm(T[:3, 3] - path[0][:3, 3]))
+        where = "at pre-place" if k == 0 else f"{depth_in:.3f} m into the insertion"
+        hit = run.carry(T, where)
         if hit is None:
             reached = T
             continue
-        depth_in = float(np.linalg.norm(T[:3, 3] - path[0][:3, 3]))
-        where = "at pre-place" if k == 0 else f"{depth_in:.3f} m into the insertion"
         if cfg.on_contact == "fail" or k == 0:
             return Execution("collision", f"body {hit[0]} hits body {hit[1]} {where} "
                              f"({hit[2]:.4f} m)")
-        run.carry(reached)
+        run.carry(reached, where)
         stopped = float(np.linalg.norm(attempt.T_place[:3, 3] - reached[:3, 3]))
         break
     T_release = env.pose(run.obj)
     run.release()
     for T in reversed(_line(reached, attempt.a_insert, cfg.backoff, cfg.step)):
         gripper.move(T)
-        hit = run.gripper_contact(exclude_object=cfg.on_contact == "stop")
+        hit = run.gripper_hit("while retracting", exclude_object=cfg.on_contact == "stop")
         if hit and cfg.on_contact == "fail":
             return Execution("collision", f"gripper hits body {hit[1]} while retracting")
     run.restore_filters()
     gripper.park()
     settled = env.settle(max_steps=cfg.settle_steps) is not None
-    return Execution(None, "", T_release, settled, stopped)
+    return Execution(None, "", T_release, settled, stopped, run.touched)
 
 
 def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:

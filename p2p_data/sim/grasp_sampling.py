@@ -76,6 +76,23 @@ def antipodal_grasps(mesh: trimesh.Trimesh, rng: np.random.Generator, n_samples:
     The TCP sits ``tip_offset`` behind the contacts' midpoint, so the pads touch the object
     ``0.010 - tip_offset`` m from the fingertips and the fingers reach little beyond it.
     """
+    mid, y = antipodal_pairs(mesh, rng, n_samples, max_width, friction)
+    grasps = []
+    down = np.array([0.0, 0.0, -1.0])
+    for i in range(len(mid)):
+        z = _approach(y[i], down, rng, approach_cone_deg)
+        if z is not None:
+            grasps.append(make_transform(np.column_stack([np.cross(y[i], z), y[i], z]),
+                                         mid[i] - tip_offset * z))
+    return grasps
+
+
+def antipodal_pairs(mesh: trimesh.Trimesh, rng: np.random.Generator, n_samples: int = 256,
+                    max_width: float = 0.08, friction: float = 0.5
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The antipodal contact pairs of the module docstring, without an approach: (M, 3)
+    midpoints of the two contacts (m, the mesh's frame) and (M, 3) unit closing axes from
+    the first contact to the second; M <= ``n_samples``."""
     p, n = _surface_points(mesh, rng, n_samples)
     cone = float(np.arctan(friction))
     hit, q, nq = _opposite(mesh, p, cone_directions(-n, 0.9 * cone, rng))
@@ -84,14 +101,7 @@ def antipodal_grasps(mesh: trimesh.Trimesh, rng: np.random.Generator, n_samples:
     ok = hit & (width > 1e-4) & (width <= max_width)
     y = np.divide(axis, width[:, None], out=np.zeros_like(axis), where=width[:, None] > 0)
     ok &= np.einsum("ij,ij->i", nq, y) >= np.cos(cone)
-    grasps = []
-    down = np.array([0.0, 0.0, -1.0])
-    for i in np.flatnonzero(ok):
-        z = _approach(y[i], down, rng, approach_cone_deg)
-        if z is not None:
-            grasps.append(make_transform(np.column_stack([np.cross(y[i], z), y[i], z]),
-                                         (p[i] + q[i]) / 2 - tip_offset * z))
-    return grasps
+    return (p[ok] + q[ok]) / 2, y[ok]
 
 
 def _approach(y: np.ndarray, down: np.ndarray, rng: np.random.Generator, cone_deg: float

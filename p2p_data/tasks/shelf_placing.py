@@ -18,6 +18,7 @@ from p2p_data.sim.world import SimConfig, SimEnv
 from p2p_data.store.schema import ArraySpec
 from p2p_data.tasks.base import DirectionCone, Task, TopDownBounds
 from p2p_data.tasks.explorer import explore
+from p2p_data.tasks.shelf_planner import demonstrate, has_placement
 from p2p_data.tasks.shelf_scene import (
     SHELF_CAPTURE,
     TABLE_TOP,
@@ -55,7 +56,7 @@ class ShelfPlacing(Task):
 
     def build_scene(self, env: SimEnv, config: ShelfTaskConfig, seed: int,
                     library: ObjectLibrary | None = None) -> ShelfScene:
-        return build_shelf_scene(env, config, seed, library)
+        return build_shelf_scene(env, config, seed, library, solvable=has_placement)
 
     def library(self, config: ShelfTaskConfig) -> ObjectLibrary:
         return ObjectLibrary(config.collision, ycb_root=config.ycb_root or None)
@@ -70,6 +71,11 @@ class ShelfPlacing(Task):
                         ) -> list[tuple[Attempt, Outcome]]:
         """Up to ``n`` random attempts (:func:`p2p_data.tasks.explorer.explore`)."""
         return explore(scene, rng, n)
+
+    def demonstration(self, scene: ShelfScene) -> Attempt | None:
+        """The ground-truth planner's first placement that succeeds in the simulator
+        (:func:`p2p_data.tasks.shelf_planner.demonstrate`)."""
+        return demonstrate(scene)[0]
 
     def view_target(self, target: dict[str, np.ndarray]) -> np.ndarray:
         """The target region's centre (the region is the task's instruction)."""

@@ -28,21 +28,33 @@ Randomizations (from the episode's Generator, in this order)
       above the board and settled before the next;
     * a scene where an object never fits, falls out of the target region, leaves the table,
       or does not come to rest is rejected, and everything after the shelf is drawn again
-      from the same Generator (deterministic), up to 20 times.
+      from the same Generator (deterministic), up to 60 times; so is one in which the
+      ground-truth planner (:mod:`p2p_data.tasks.shelf_planner`, geometry only, in the
+      limited workspace so that both settings' scenes are the same) finds no placement:
+      every scene is solvable by construction (``unsolvable_redraws`` in the task state
+      counts those draws).
 
 Success Conditions (after the attempt of :mod:`p2p_data.sim.attempt` with ``on_contact="fail"``)
-    * no contact of the gripper or the held object with anything during pre-place, insertion
-      and retraction (else ``collision``);
+    The paper's: the placed object collides with no other object and rests stably in the
+    target region, placed by a virtual gripper (``gripper_contact="record"``):
+
+    * no contact of the held object with anything during lift, pre-place and insertion
+      (else ``collision``);
     * at release, the object's hull lies in the target region (the higher level's free
       volume), 5 mm tolerance (else ``outside_target``);
     * after settling, it is at rest, moved at most 3 cm and 30 degrees from its release pose,
       and still in the target region (else ``unstable``);
     * no clutter object moved more than 2 cm or turned more than 15 degrees
       (else ``displaced_others``).
+
+    ``strict_success`` (in the outcome's details, beside): the same and the gripper touched
+    nothing either from the lift to its retraction (a real gripper's criterion; the first
+    contact is ``gripper_contact`` in the details).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -104,7 +116,10 @@ class ShelfTaskConfig:
     """The shelf is picked with the parallel-jaw gripper (:mod:`p2p_data.sim.gripper`)."""
     capture: CaptureConfig = SHELF_CAPTURE
     object_view: ObjectViewConfig = field(default_factory=ObjectViewConfig)
-    attempt: AttemptConfig = field(default_factory=AttemptConfig)
+    attempt: AttemptConfig = field(default_factory=lambda: AttemptConfig(
+        gripper_contact="record"))
+    """The paper's virtual gripper: its contacts while placing are recorded, not failed
+    (module docstring's success conditions)."""
     sim: SimConfig = field(default_factory=SimConfig)
 
     def __post_init__(self) -> None:
@@ -151,6 +166,9 @@ class ShelfScene:
     snapshot: Snapshot
     """The initial scene, rebuilt in a fresh world for every attempt (:mod:`p2p_data.sim.world`)."""
     resamples: int
+    """Draws rejected before this one (not fitting, or without a placement)."""
+    unsolvable: int = 0
+    """Of those, the draws the ground-truth planner found no placement in."""
 
     @property
     def workspace(self) -> Workspace:
@@ -190,6 +208,7 @@ class ShelfScene:
         return {"shelf": to_dict(self.shelf), "T_world_shelf": self.T_world_shelf.tolist(),
                 "target_region": self.region.to_dict(), "limited_workspace":
                 self.config.limited_workspace, "resamples": self.resamples,
+                "unsolvable_redraws": self.unsolvable,
                 "target_object": self.target_object.key}
 
     def evaluate(self, ex: Execution, env: SimEnv) -> Outcome:
@@ -323,9 +342,16 @@ def _fill_shelf(env: SimEnv, lib: ObjectLibrary, rng: np.random.Generator, cfg: 
     return None
 
 
+MAX_DRAWS = 60
+"""Draws of the object to place and the clutter a scene may take before generation fails."""
+
+
 def build_shelf_scene(env: SimEnv, cfg: ShelfTaskConfig, seed: int,
-                      library: ObjectLibrary | None = None) -> ShelfScene:
-    """Add floor, shelf, table, objects and gripper to an empty ``env`` for episode ``seed``."""
+                      library: ObjectLibrary | None = None,
+                      solvable: Callable[[ShelfScene], bool] | None = None) -> ShelfScene:
+    """Add floor, shelf, table, objects and gripper to an empty ``env`` for episode ``seed``;
+    a draw that ``solvable`` refuses (the task's ground-truth planner finds no placement) is
+    removed and drawn again from the same Generator, like one that does not fit."""
     rng = np.random.default_rng(seed)
     split = split_of_seed(seed)
     lib = library or ObjectLibrary(cfg.collision, ycb_root=cfg.ycb_root or None)
@@ -338,19 +364,26 @@ def build_shelf_scene(env: SimEnv, cfg: ShelfTaskConfig, seed: int,
     gripper = make_end_effector(cfg.end_effector, env)
     region = target_region(params, T_shelf)
     board_top = float(params.level_tops[-1])
-    for resamples in range(20):  # noqa: B007 (kept: how many draws were rejected)
+    unsolvable = 0
+    for resamples in range(MAX_DRAWS):
         drawn = _fill_shelf(env, lib, rng, cfg, split, region, board_top,
                             [floor, shelf, table])
-        if drawn:
-            break
-    else:
-        raise UserError(f"shelf scene for seed {seed} rejected 20 times; the object pool or "
-                        f"counts cannot fit this shelf")
-    target, target_obj, clutter = drawn
-    records = _records(env, params, [floor, shelf, table], target, target_obj, clutter)
-    return ShelfScene(env, cfg, seed, gripper, params, T_shelf, region, target, target_obj,
-                      [b for b, _ in clutter], records, env.client.saveState(), env.snapshot(),
-                      resamples)
+        if not drawn:
+            continue
+        target, target_obj, clutter = drawn
+        records = _records(env, params, [floor, shelf, table], target, target_obj, clutter)
+        scene = ShelfScene(env, cfg, seed, gripper, params, T_shelf, region, target,
+                           target_obj, [b for b, _ in clutter], records,
+                           env.client.saveState(), env.snapshot(), resamples, unsolvable)
+        if solvable is None or solvable(scene):
+            env.client.restoreState(scene.saved)
+            return scene
+        unsolvable += 1
+        env.client.restoreState(scene.saved)
+        for b in [target, *scene.clutter]:
+            env.remove(b)
+    raise UserError(f"shelf scene for seed {seed} rejected {MAX_DRAWS} times ({unsolvable} "
+                    f"without a placement); the object pool or counts cannot fit this shelf")
 
 
 def _records(env: SimEnv, params: ShelfParams, fixed: list[int], target: int,
@@ -373,7 +406,16 @@ def hull_points(obj: LibraryObject, T_world_body: np.ndarray) -> np.ndarray:
 
 
 def evaluate_shelf(scene: ShelfScene, ex: Execution, env: SimEnv) -> Outcome:
-    """Score an execution (run in ``env``) against the module docstring's success conditions."""
+    """Score an execution (run in ``env``) against the module docstring's success conditions,
+    ``strict_success`` and ``gripper_contact`` in the details."""
+    out = _paper_outcome(scene, ex, env)
+    strict = bool(out.reward) and not ex.gripper_contact
+    return Outcome(out.reward, out.reason, {**out.details, "strict_success": strict,
+                                            "gripper_contact": ex.gripper_contact})
+
+
+def _paper_outcome(scene: ShelfScene, ex: Execution, env: SimEnv) -> Outcome:
+    """The paper's criterion (module docstring) on an execution run in ``env``."""
     cfg = scene.config
     if ex.failure:
         return Outcome.fail(ex.failure, detail=ex.detail)

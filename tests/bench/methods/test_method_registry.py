@@ -29,12 +29,16 @@ def test_an_unknown_method_is_one_clear_error():
 
 
 @pytest.mark.parametrize("name", ["oracle", "oracle-choice"])
-def test_the_oracles_train_nothing_and_act_on_block_insertion_only(name):
+def test_the_oracles_train_nothing(name):
     with pytest.raises(UserError, match=f"{name} needs no training"):
         get_method(name).train(TrainRequest("block-insertion", ("x",)), Path("o.pt"))
-    with pytest.raises(ConfigError, match=r"needs a goal pose|has no demonstrator"):
-        EvalConfig(task="shelf", method=name)
     EvalConfig(task="block-insertion", method=name)
+
+
+def test_the_oracle_acts_on_both_tasks_and_oracle_choice_on_block_insertion_only():
+    EvalConfig(task="shelf", method="oracle")  # the shelf's ground-truth planner
+    with pytest.raises(ConfigError, match="needs a goal pose"):
+        EvalConfig(task="shelf", method="oracle-choice")
 
 
 @pytest.mark.parametrize("name", ["gt-state", "transporter"])

@@ -214,8 +214,6 @@ def test_shelf_trial_and_error_online(tmp_path, capsys):
     (["evaluate", "--out", "r.csv"], "needs --checkpoint"),
     (["evaluate", "--method", "oracle-choice", "--task", "shelf", "--out", "r.csv"],
      "goal pose"),
-    (["evaluate", "--method", "oracle", "--task", "shelf", "--out", "r.csv"],
-     "no demonstrator"),
     (["evaluate", "--setting", "sideways", "--checkpoint", "x.pt", "--out", "r.csv"],
      "setting"),
 ])

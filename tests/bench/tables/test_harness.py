@@ -160,8 +160,11 @@ def test_shelf_smoke_run_and_report_fills_table2(tmp_path, capsys):
             for r in csv.DictReader(open(runs / "results_long.csv")) if r["table"] == "shelf"}
     for (method, _), r in long.items():
         # a baseline's cell is computed, or says that its training had nothing to learn from
-        if method in ("oracle", "oracle-choice"):  # no shelf planner yet (issue 22)
+        if method == "oracle-choice":  # needs a goal pose: block insertion only
             assert r["episodes"] == "0" and r["note"].startswith("not run: "), r
+            continue
+        if method == "oracle":  # the ground-truth planner: every scene is solvable
+            assert r["episodes"] == "1" and r["successes"] == "1", r
             continue
         assert r["episodes"] == "1" or (method != "pick2place" and r["note"].startswith(
             "training failed: no successful attempt to learn from")), r

@@ -183,3 +183,18 @@ def test_committed_rows_name_the_committed_checkpoint_they_were_decided_with():
     # the 100-demo cells (an ensemble since 2026-12-21) were decided with one recorded
     assert {f"{s}-{m}-n100-s0.json" for s in ("id", "ood")
             for m in ("pick2place", "pick2place-oracle-shell")} <= checked
+
+
+def test_rows_written_before_strict_success_are_read_with_it_empty(tmp_path):
+    from p2p_bench.methods.evaluation import LEGACY_COLUMNS
+    from p2p_bench.tables.report import read_rows
+
+    path = tmp_path / "runs" / "rows" / B / "old.csv"
+    path.parent.mkdir(parents=True)
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=LEGACY_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(_rows("pick2place", B, "id", 10, 0, 2, 3))
+    rows, _ = read_rows(tmp_path / "runs")
+    assert [r["strict_success"] for r in rows] == ["", "", ""]
+    assert [r["success"] for r in rows] == ["1", "1", "0"]
