@@ -53,7 +53,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from p2p_data.config import require
 from p2p_data.geometry import invert_transform, make_transform, transform_points
-from p2p_data.sim.attempt import Attempt, Outcome, path_positions
+from p2p_data.sim.attempt import Attempt, Outcome, gripper_free, path_positions
 from p2p_data.sim.grasp_sampling import antipodal_pairs
 from p2p_data.sim.gripper import MAX_OPENING, insertion_rotation
 from p2p_data.sim.workspace import Workspace
@@ -239,13 +239,9 @@ class _Checker:
     def gripper_free(self, T_world_G: np.ndarray, opening: float, with_object: bool) -> bool:
         """Whether the gripper at ``T_world_G`` touches no other body (nor the object to
         place, with ``with_object``: at the pick)."""
-        g, c = self.scene.gripper, self.env.client
-        others = self.others + ([self.scene.target] if with_object else [])
-        g.move(T_world_G, opening)
-        free = all(p[8] >= -self.scene.config.attempt.contact_tol for b in g.bodies
-                   for o in others for p in c.getClosestPoints(b, o, 0.0))
-        g.park()
-        return free
+        ignore = () if with_object else (self.scene.target,)
+        return gripper_free(self.env, self.scene.gripper, T_world_G, opening, ignore,
+                            self.scene.config.attempt.contact_tol)
 
     def close(self) -> None:
         self.env.client.restoreState(self.scene.saved)
