@@ -8,10 +8,12 @@ from pathlib import Path
 
 from p2p_bench.methods import METHODS, TRAIN_METHODS, TrainRequest, get_method
 from p2p_bench.methods.evaluation import EvalConfig, evaluate, summarise
+from p2p_bench.methods.trials import TrialsConfig, run_trials
 from p2p_data.cli.common import add_test_objects, ycb_root
 from p2p_data.generation.config import TASK_NAMES
 from p2p_models.checkpoints import save_ensemble
 from p2p_models.pick2place.training import AffordanceTrainConfig
+from p2p_models.plateau import PlateauConfig
 
 
 def _defaults(key: str) -> str:
@@ -155,8 +157,51 @@ def _ensemble(args: argparse.Namespace) -> None:
     print(f"ensemble of {len(args.members)} checkpoints: {args.out}")
 
 
+def _add_trials(sub: argparse._SubParsersAction) -> None:
+    d = TrialsConfig()
+    tr = sub.add_parser("trials", help="Pick2Place's trial and error on the shelf: rounds of "
+                                       "its own attempts, stored, and retraining on them",
+                        description="Each round: new training scenes, --attempts per scene "
+                                    "chosen epsilon-greedily among Pick2Place's own ranked "
+                                    "placements (round 0: random candidates in the target "
+                                    "region), stored as an episode store; then Pick2Place "
+                                    "trained on every round's store. Writes OUT/rounds.csv "
+                                    "(positive rate per round) and OUT/round-R/{store,"
+                                    "pick2place.pt}; a rerun resumes.",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    tr.add_argument("--task", choices=("shelf",), default=d.task)
+    tr.add_argument("--rounds", type=int, default=d.rounds)
+    tr.add_argument("--scenes", type=int, default=d.scenes, help="new scenes per round")
+    tr.add_argument("--attempts", type=int, default=d.attempts, help="attempts per scene")
+    tr.add_argument("--epsilon", type=float, default=d.epsilon,
+                    help="share of random attempts once there is a model")
+    tr.add_argument("--seed", type=int, default=d.seed)
+    tr.add_argument("--workers", type=int, default=d.workers, help="collection processes")
+    tr.add_argument("--shell-checkpoint", default="", metavar="PT",
+                    help="the learned shell's UNet (p2p-bench train-shell --fill 0.7) the "
+                         "candidates are built on; default: the true shell")
+    tr.add_argument("--max-steps", type=int, default=None,
+                    help="at most this many optimiser steps per round's training")
+    tr.add_argument("--out", type=Path, required=True, help="the rounds' folder")
+    tr.add_argument("--no-progress", action="store_true")
+    tr.set_defaults(func=_trials)
+
+
+def _trials(args: argparse.Namespace) -> None:
+    plateau = PlateauConfig(**({} if args.max_steps is None else {"max_steps": args.max_steps}))
+    cfg = TrialsConfig(task=args.task, rounds=args.rounds, scenes=args.scenes,
+                       attempts=args.attempts, epsilon=args.epsilon, seed=args.seed,
+                       shell_checkpoint=args.shell_checkpoint, workers=args.workers,
+                       plateau=plateau)
+    for row in run_trials(cfg, args.out, progress=not args.no_progress):
+        print(f"round {row['round']}: {row['successes']}/{row['attempts']} successes "
+              f"({100 * row['positive_rate']:.1f}%, strict {row['strict_successes']}), "
+              f"{row['total_successes']} in all; {row['checkpoint']}")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``train``, ``evaluate`` and ``ensemble``."""
+    """Add ``train``, ``evaluate``, ``ensemble`` and ``trials``."""
     _add_train(sub)
     _add_evaluate(sub)
     _add_ensemble(sub)
+    _add_trials(sub)

@@ -31,7 +31,13 @@ from p2p_bench.micro.shell import (
 from p2p_bench.micro.tasks import TaskBenchConfig, format_task_timings, run_task_bench
 from p2p_bench.micro.train_step import format_train_step, run_train_step_bench
 from p2p_data.tasks import TASKS
-from p2p_models.object.shell_data import ORIENTATIONS, ShellDataConfig
+from p2p_models.object.shell_data import (
+    FILL_SPREAD,
+    FRAMED_CROP,
+    ORIENTATIONS,
+    ShellDataConfig,
+    for_framing,
+)
 from p2p_models.object.shell_net import ShellNetConfig, ShellTrainConfig
 
 
@@ -150,12 +156,14 @@ def _add_grasps(sub: argparse._SubParsersAction) -> None:
                    help="shell predictor the grasps are sampled on")
     g.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT,
                    help="UNet checkpoint for --shell learned")
+    g.add_argument("--fill", type=float, default=None,
+                   help="frame the object view to this share of the image (the shelf's: 0.7)")
     g.set_defaults(func=_grasps)
 
 
 def _grasps(args: argparse.Namespace) -> None:
     cfg = GraspBenchConfig(objects=args.objects, per_object=args.per_object, seed=args.seed,
-                           shell=args.shell, checkpoint=args.checkpoint)
+                           shell=args.shell, checkpoint=args.checkpoint, fill=args.fill)
     print(format_grasp_trials(run_grasp_bench(cfg)))
 
 
@@ -172,6 +180,10 @@ def _add_train_shell(sub: argparse._SubParsersAction) -> None:
                     help="resting: objects in their stable poses on a plane, turned "
                          "about the vertical (as on a table); uniform: at uniform random "
                          "rotations (every UNet before 2026-12-20)")
+    ts.add_argument("--fill", type=float, default=None,
+                    help="train for object views framed to this share of the image (the "
+                         f"shelf's: 0.7), drawn within +-{FILL_SPREAD} of it, on "
+                         f"{FRAMED_CROP} px crops")
     ts.add_argument("--width", type=int, default=td_.net.width,
                     help="UNet channels at full resolution (doubling at each level)")
     ts.add_argument("--steps", type=int, default=td_.steps, help="optimisation steps")
@@ -182,8 +194,8 @@ def _add_train_shell(sub: argparse._SubParsersAction) -> None:
 
 
 def _train_shell(args: argparse.Namespace) -> None:
-    data = ShellDataConfig(objects=args.objects, views=args.views, seed=args.seed,
-                           orientation=args.orientation)
+    data = for_framing(ShellDataConfig(objects=args.objects, views=args.views,
+                                       seed=args.seed, orientation=args.orientation), args.fill)
     cfg = ShellTrainConfig(steps=args.steps, batch=args.batch, seed=args.seed, data=data,
                            net=ShellNetConfig(width=args.width))
     s = run_train_shell(cfg, args.out)
@@ -206,12 +218,15 @@ def _add_eval_shell(sub: argparse._SubParsersAction) -> None:
     es.add_argument("--views", type=int, default=4, help="views per object")
     es.add_argument("--orientation", choices=ORIENTATIONS, default=ShellDataConfig().orientation,
                     help="how the held-out objects are turned (as train-shell's option)")
+    es.add_argument("--fill", type=float, default=None,
+                    help="views framed to this share of the image (as train-shell's option)")
     es.set_defaults(func=_eval_shell)
 
 
 def _eval_shell(args: argparse.Namespace) -> None:
-    data = ShellDataConfig(set_name=args.set_name, split="test", objects=args.objects,
-                           views=args.views, seed=1, orientation=args.orientation)
+    data = for_framing(ShellDataConfig(set_name=args.set_name, split="test",
+                                       objects=args.objects, views=args.views, seed=1,
+                                       orientation=args.orientation), args.fill)
     print(format_scores(run_eval_shell(args.checkpoint, data), data))
 
 

@@ -56,7 +56,7 @@ from p2p_data.store.episodes import Store, read_arrays
 from p2p_data.tasks import TASKS, get_task
 from p2p_data.tasks.agent_input import from_store
 from p2p_models.checkpoints import file_sha256, load_affordance, load_placer, save_affordance
-from p2p_models.object.shell_net import LearnedShell
+from p2p_models.object.shell_net import LearnedShell, check_framing
 from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
 from p2p_models.pick2place.candidates import CandidateConfig, Candidates, make_candidates
 from p2p_models.pick2place.data_parallel import current_world, process_group
@@ -541,6 +541,8 @@ class Pick2Place(Method):
         if self.shell == "learned":
             cand = replace(cand, shell="learned", shell_checkpoint=str(shell_checkpoint))
             predictor = LearnedShell.from_checkpoint(Path(str(shell_checkpoint)))
+            check_framing(predictor.config, get_task(task).object_view().fill,
+                          f"--shell-checkpoint {shell_checkpoint}")
         return (model_decider(model, cand, shell_predictor=predictor),
                 {**ckpt, "candidates": to_dict(cand)})
 

@@ -7,7 +7,9 @@ Pick2Place's decider (:func:`model_decider`) makes the episode's candidates
 (:mod:`p2p_models.pick2place.candidates`), ranks every placement with the model
 (:func:`p2p_models.pick2place.policy.rank_placements`) and takes the best one the task's
 workspace admits (the limited-workspace ball: the gripper's TCP at
-pick and at place inside it), or, with probability ``epsilon``, a uniformly random valid
+pick and at place inside it) that, where the task's instruction is a target region (the
+shelf), puts the object as the agent models it (its TSDF's inside voxels) inside the region
+(:func:`in_region`), or, with probability ``epsilon``, a uniformly random valid
 pixel of a random (view, grasp) map (exploration). The attempt then runs in a world rebuilt
 from the scene's snapshot (:func:`p2p_data.tasks.run_attempt`).
 
@@ -41,6 +43,7 @@ import numpy as np
 
 from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.errors import UserError
+from p2p_data.geometry import OrientedBox, transform_points
 from p2p_data.sim.attempt import Attempt, Outcome
 from p2p_data.sim.workspace import Workspace
 from p2p_data.sim.world import SimEnv
@@ -66,6 +69,9 @@ POLICY_STREAM = 0x706F6C31
 """Second word of the policy's Generator seed (grasp sampling, exploration)."""
 NO_PLACEMENT = "no_feasible_placement"
 """The reason recorded when no ranked placement is admissible (or no grasp was found)."""
+REGION_TOL = 0.005
+"""Metres the modelled object may stick out of an instruction's target region (the shelf's
+``region_tol``)."""
 OBJECT_TOO_LARGE = "object_exceeds_volume"
 """The reason recorded when the object does not fit Pick2Place's TSDF volume
 (:class:`p2p_models.object.tsdf.ObjectTooLarge`): the policy cannot act on it, a failure."""
@@ -111,6 +117,17 @@ def admissible(workspace: Workspace):
     return ok
 
 
+def in_region(c: Candidates, region: OrientedBox | None):
+    """Whether a placement puts the object, as the agent models it (its TSDF's inside
+    voxels), inside ``region`` (within the task's tolerance; always, without a region)."""
+    inside = c.tsdf.inside_points()
+
+    def ok(p: Placement) -> bool:
+        return region is None or bool(region.contains(
+            transform_points(p.T_world_O, inside), margin=-REGION_TOL).all())
+    return ok
+
+
 def random_placement(c: Candidates, rng: np.random.Generator) -> Placement | None:
     """A uniformly random valid pixel of a random (view, grasp) map, as a placement."""
     if not c.grasps:
@@ -120,7 +137,12 @@ def random_placement(c: Candidates, rng: np.random.Generator) -> Placement | Non
     if len(xs) == 0:
         return None
     k = int(rng.integers(len(xs)))
-    x, y = int(xs[k]), int(ys[k])
+    return placement_at(c, vi, gi, (int(xs[k]), int(ys[k])))
+
+
+def placement_at(c: Candidates, vi: int, gi: int, uv: tuple[int, int]) -> Placement:
+    """The placement of grasp ``gi`` at pixel ``uv`` (u, v) of view ``vi`` (unscored)."""
+    x, y = uv
     T_pick = c.grasps[gi].T_world_G
     T_world_O0 = c.T_world_C @ c.tsdf.T_cam_O
     T_place, T_world_O = place_from_pixel((x, y), float(c.depths[vi, y, x]), c.intrinsics,
@@ -134,7 +156,8 @@ def random_placement(c: Candidates, rng: np.random.Generator) -> Placement | Non
 def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
            rng: np.random.Generator, epsilon: float = 0.0, top: int = 200,
            refine_cfg: RefineConfig | None = None, ranked_views: int = 16,
-           refine_peak: bool = True) -> tuple[Placement | None, bool, Candidates]:
+           refine_peak: bool = True, region: OrientedBox | None = None
+           ) -> tuple[Placement | None, bool, Candidates]:
     """The chosen placement (module docstring), whether it was an exploratory one, and the
     candidates it indexes (with the refined views, restricted to the ``ranked_views`` best,
     when ``refine_cfg`` has rounds); ``refine_peak``: positions refined within the map's
@@ -148,7 +171,8 @@ def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
     ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
                              c.T_world_C, top=top, clearance=CLEARANCE,
                              volumes=c.grasp_volumes, kernels=kernels, refine_peak=refine_peak)
-    return best_feasible(ranked, admissible(workspace)), False, c
+    ws, inside = admissible(workspace), in_region(c, region)
+    return best_feasible(ranked, lambda p: ws(p) and inside(p)), False, c
 
 
 def _choice(p: Placement | None, c: Candidates, explored: bool = False) -> Choice:
@@ -182,7 +206,8 @@ def model_decider(model: PlaceModel, cand_cfg: CandidateConfig, epsilon: float =
         except ObjectTooLarge:
             return Choice(None, reason=OBJECT_TOO_LARGE)
         check_model_fits(model, c)
-        p, explored, c = decide(model, c, ws, rng, epsilon, refine_cfg=cand_cfg.refine)
+        p, explored, c = decide(model, c, ws, rng, epsilon, refine_cfg=cand_cfg.refine,
+                                region=inp.target_region)
         return _choice(p, c, explored)
     return choose
 

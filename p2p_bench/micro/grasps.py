@@ -4,7 +4,8 @@ For each of ``objects`` items of each set (synthetic: train items; YCB-like: tes
 from a Generator seeded with ``[seed, set index, item index]``:
 
 1. drop the object at a random orientation onto a floor (z = 0) and let it settle;
-2. render the object view (:mod:`p2p_data.sim.object_view`) and reconstruct its shell with the
+2. render the object view (:mod:`p2p_data.sim.object_view`; framed to ``fill`` of the image
+   when set, as the shelf's) and reconstruct its shell with the
    chosen predictor (``oracle``: the true mesh ray-cast through the mask; ``learned``: the
    UNet of a checkpoint, from the depth image alone);
 3. sample up to K diverse grasps on the shell (:func:`p2p_models.object.grasps.sample_grasps`);
@@ -55,9 +56,12 @@ class GraspBenchConfig:
     """``oracle`` (the true mesh ray cast) or ``learned`` (the UNet of ``checkpoint``)."""
     checkpoint: Path | None = None
     grasps: GraspConfig = field(default_factory=GraspConfig)
+    fill: float | None = None
+    """The object view's framing (:class:`p2p_data.sim.object_view.ObjectViewConfig`)."""
 
     def __post_init__(self) -> None:
         require(self.objects >= 1 and self.per_object >= 1, "objects and per_object >= 1")
+        ObjectViewConfig(fill=self.fill)  # validates the framing
         check_shell(self.shell, self.checkpoint)
         require(all(s in SPLIT_OF_SET for s in self.sets), f"sets must be in {SPLIT_OF_SET}")
 
@@ -97,7 +101,7 @@ def object_trials(set_name: str, name: str, rng: np.random.Generator, cfg: Grasp
     with SimEnv(SimConfig(renderer="tiny")) as env:
         body = _settled_object(env, lib, set_name, name, rng)
         gripper = Gripper(env)
-        view = object_view(env, body, env.pose(body)[:3, 3], ObjectViewConfig())
+        view = object_view(env, body, env.pose(body)[:3, 3], ObjectViewConfig(fill=cfg.fill))
         mesh = lib.get(set_name, name).mesh.copy().apply_transform(env.pose(body))
         shell_predictor = (make_shell or shell_factory("oracle"))(mesh, view.camera.T_world_cam)
         shell = reconstruct(shell_predictor, view.depth, view.mask, view.camera.intrinsics,

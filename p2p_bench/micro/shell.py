@@ -104,8 +104,10 @@ def run_eval_shell(checkpoint: Path, data: ShellDataConfig, progress: bool = Tru
 
 
 def format_scores(rows: list[ShellScore], data: ShellDataConfig) -> str:
+    framed = "" if data.fill is None else (f", framed to {data.fill[0]:.2f}-{data.fill[1]:.2f}"
+                                           " of the image")
     lines = [f"shells of {data.objects} {data.set_name} {data.split} objects x {data.views} "
-             f"views ({data.orientation} orientations), against the oracle",
+             f"views ({data.orientation} orientations{framed}), against the oracle",
              "predictor        exit-depth error (mm)  Chamfer (mm)"]
     lines += [f"{r.predictor:<16} {r.exit_error_mm:21.2f}  {r.chamfer_mm:12.2f}" for r in rows]
     return "\n".join(lines)

@@ -13,7 +13,10 @@ The runs folder (``--runs``)::
     data/<task>-<setting>-train/            episode stores (p2p-gen's format), made or reused
     checkpoints/<table>/<cell>.pt           one per training cell
     checkpoints/shell_unet.pt               the learned shell's UNet (train-shell), which
-                                            Pick2Place's evaluations decide on
+                                            Pick2Place's evaluations decide on (block
+                                            insertion's unframed object view)
+    checkpoints/shell_unet-fill70.pt        the same for an object view framed to 70% of
+                                            the image (the shelf's)
     checkpoints/<table>/<cell>.losses.csv   its loss per optimiser step
     rows/<table>/<method>/<setting>-<cell>.csv   per-episode rows (+ .json: the eval config)
     rows/<table>/<rung>/<setting>-<rung>.csv     the ladder's rows (oracle, oracle-choice)
@@ -102,8 +105,17 @@ def checkpoint_path(runs: Path, cell: TrainCell) -> Path:
     return runs / "checkpoints" / cell.table / f"{trained.name}.pt"
 
 
-def shell_path(runs: Path) -> Path:
-    return runs / "checkpoints" / "shell_unet.pt"
+def object_view_fill(table: str) -> float | None:
+    """How the task's object view is framed (:mod:`p2p_data.sim.object_view`): a learned
+    shell's UNet is trained for one framing."""
+    return get_task(table).object_view().fill
+
+
+def shell_path(runs: Path, table: str) -> Path:
+    """The runs folder's learned shell UNet for the object view of ``table``'s task."""
+    fill = object_view_fill(table)
+    name = "shell_unet.pt" if fill is None else f"shell_unet-fill{round(100 * fill)}.pt"
+    return runs / "checkpoints" / name
 
 
 def needs_shell(cells: list[TrainCell]) -> bool:
@@ -111,16 +123,18 @@ def needs_shell(cells: list[TrainCell]) -> bool:
     return any(get_method(c.method).shell == "learned" for c in cells)
 
 
-def train_shell(runs: Path, profile: Profile, progress: bool, say: Callable[[str], None]
-                ) -> Path:
-    """The runs folder's learned shell UNet, trained unless it exists (aside, renamed)."""
-    out = shell_path(runs)
+def train_shell(runs: Path, table: str, profile: Profile, progress: bool,
+                say: Callable[[str], None]) -> Path:
+    """The runs folder's learned shell UNet for ``table``'s object view, trained unless it
+    exists (aside, renamed)."""
+    out, fill = shell_path(runs, table), object_view_fill(table)
     if not out.exists():
+        framed = "" if fill is None else f", views framed to {round(100 * fill)}%"
         say(f"train the learned shell: {profile.shell_objects} synthetic objects x "
-            f"{profile.shell_views} views, {profile.shell_steps} steps")
+            f"{profile.shell_views} views{framed}, {profile.shell_steps} steps")
         out.parent.mkdir(parents=True, exist_ok=True)
         part = out.with_suffix(".part")
-        run_train_shell(profile.shell_config(), part, progress)
+        run_train_shell(profile.shell_config(fill), part, progress)
         os.replace(part, out)
     return out
 
@@ -275,7 +289,7 @@ def _train_or_skip(cell: TrainCell, store: Path, profile: Profile, runs: Path,
 
 def _evaluate_setting(cell: TrainCell, setting: str, profile: Profile, runs: Path,
                       progress: bool, objects: TestObjects) -> None:
-    shell = shell_path(runs) if needs_shell([cell]) else None
+    shell = shell_path(runs, cell.table) if needs_shell([cell]) else None
     evaluate_cell(cell, setting, checkpoint_path(runs, cell), profile,
                   rows_path(runs, cell, setting), progress, objects, shell)
     # an earlier run's reason for this cell's emptiness no longer holds
@@ -420,7 +434,7 @@ def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...]
         return counts
     store = train_store(runs, table, profile, progress, scheduler)
     if needs_shell(todo):
-        train_shell(runs, profile, progress, say)
+        train_shell(runs, table, profile, progress, say)
     if scheduler:
         return _on_cluster(scheduler, todo, store, profile, runs.absolute(), objects, say,
                            counts)

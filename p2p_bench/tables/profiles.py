@@ -29,6 +29,7 @@ from dataclasses import dataclass, replace
 from p2p_bench.methods import TrainRequest, get_method
 from p2p_data.config import require
 from p2p_data.tasks import get_task
+from p2p_models.object.shell_data import for_framing
 from p2p_models.object.shell_net import ShellTrainConfig
 
 
@@ -70,12 +71,13 @@ class Profile:
                 "shelf_online and shelf_updates must be >= 0")
         require(0.0 <= self.epsilon <= 1.0, f"epsilon must be in [0, 1], got {self.epsilon}")
 
-    def shell_config(self) -> ShellTrainConfig:
-        """How the runs folder's learned shell is trained (the train-shell defaults but for
-        the sizes)."""
+    def shell_config(self, fill: float | None = None) -> ShellTrainConfig:
+        """How a runs folder's learned shell is trained for object views framed to ``fill``
+        (None: unframed; :func:`p2p_models.object.shell_data.for_framing`): the
+        train-shell defaults but for the sizes."""
         d = ShellTrainConfig()
-        return replace(d, steps=self.shell_steps, data=replace(
-            d.data, objects=self.shell_objects, views=self.shell_views))
+        return replace(d, steps=self.shell_steps, data=for_framing(replace(
+            d.data, objects=self.shell_objects, views=self.shell_views), fill))
 
     def train_request(self, method: str, task: str, store: str, n_demos: int, seed: int
                       ) -> TrainRequest:

@@ -5,11 +5,14 @@ renders its captures and object view, and runs the episode's attempts: the oracl
 demonstration for block insertion, random exploration (:mod:`p2p_data.tasks.explorer`, from a
 Generator seeded with ``[seed, EXPLORER_STREAM]``) for shelf placing. Nothing else enters,
 so an episode is the same in any process, at any worker count, in any order.
+
+A caller may pass another :class:`AttemptSource` (a policy's trial and error: ``p2p-bench
+trials``); it gets the same Generator, and the store records its ``name``.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -33,6 +36,19 @@ from p2p_data.tasks import Observation, Scene, observe
 
 EXPLORER_STREAM = 0x65787031
 """Second word of the explorer Generator's seed, so its draws never repeat the scene's."""
+EXPLORER = "explorer"
+"""The name of the default attempt source, the task's own (:meth:`Task.stored_attempts`)."""
+
+
+class AttemptSource(Protocol):
+    """Chooses up to ``n`` attempts in a built scene and runs each (from the scene's
+    snapshot); picklable where generation runs in worker processes."""
+
+    name: str
+    """What chose the attempts, recorded in the store (``attempts_by``)."""
+
+    def __call__(self, scene: Scene, n: int, rng: np.random.Generator
+                 ) -> list[tuple[Attempt, Outcome]]: ...
 
 
 def _body_arrays(bodies: list[BodyRecord]) -> dict[str, np.ndarray]:
@@ -58,11 +74,14 @@ def _observation_arrays(obs: Observation) -> dict[str, np.ndarray]:
             "object_view/mask": ov.mask, "object_view/T_world_cam": ov.camera.T_world_cam}
 
 
-def _attempts(scene: Scene, cfg: GenConfig, seed: int) -> list[tuple[Attempt, Outcome]]:
+def _attempts(scene: Scene, cfg: GenConfig, seed: int, source: AttemptSource | None
+              ) -> list[tuple[Attempt, Outcome]]:
     if cfg.attempts == 0:
         return []
     rng = np.random.default_rng([seed, EXPLORER_STREAM])
-    return cfg.task_spec.stored_attempts(scene, cfg.attempts, rng)
+    if source is None:
+        return cfg.task_spec.stored_attempts(scene, cfg.attempts, rng)
+    return source(scene, cfg.attempts, rng)[:cfg.attempts]
 
 
 def _attempt_arrays(results: list[tuple[Attempt, Outcome]], n: int) -> dict[str, np.ndarray]:
@@ -85,15 +104,16 @@ def _meta(obs: Observation, results: list[tuple[Attempt, Outcome]], renderer: st
             "attempts": [{"reason": o.reason, "details": o.details} for _, o in results]}
 
 
-def record_episode(cfg: GenConfig, index: int, library: ObjectLibrary | None = None
-                   ) -> EpisodeRecord:
-    """Make episode ``index`` of the dataset ``cfg`` (``library``: objects, memoised)."""
+def record_episode(cfg: GenConfig, index: int, library: ObjectLibrary | None = None,
+                   source: AttemptSource | None = None) -> EpisodeRecord:
+    """Make episode ``index`` of the dataset ``cfg`` (``library``: objects, memoised;
+    ``source``: who chooses the attempts, the task's explorer by default)."""
     seed = episode_seed(cfg.seed, cfg.task, cfg.split, index)
     task_cfg = cfg.task_config()
     with SimEnv(task_cfg.sim) as env:
         scene = cfg.task_spec.build_scene(env, task_cfg, seed, library)
         obs = observe(scene)
-        results = _attempts(scene, cfg, seed)
+        results = _attempts(scene, cfg, seed, source)
         arrays = {**_observation_arrays(obs), **_body_arrays(obs.bodies),
                   "episode/target_body": np.int32(scene.target), "episode/seed": np.int64(seed),
                   **scene.target_arrays(), **_attempt_arrays(results, cfg.attempts)}
@@ -116,13 +136,14 @@ class EpisodeFailed(UserError):
     """An episode could not be made; the message names it and its seed."""
 
 
-def make_unit(cfg: GenConfig, indices: list[int]) -> list[EpisodeRecord]:
+def make_unit(cfg: GenConfig, indices: list[int], source: AttemptSource | None = None
+              ) -> list[EpisodeRecord]:
     """Make the episodes ``indices`` of ``cfg``, sharing one object library."""
     library = cfg.task_spec.library(cfg.task_config())
     records = []
     for i in indices:
         try:
-            records.append(record_episode(cfg, i, library))
+            records.append(record_episode(cfg, i, library, source))
         except Exception as exc:
             seed = episode_seed(cfg.seed, cfg.task, cfg.split, i)
             raise EpisodeFailed(f"episode {i} (seed {seed}) could not be made: "

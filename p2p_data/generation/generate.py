@@ -34,7 +34,7 @@ from p2p_data.config import require, to_dict
 from p2p_data.errors import UserError
 from p2p_data.generation.cluster import generate_on_cluster
 from p2p_data.generation.config import GenConfig, config_hash, store_attributes
-from p2p_data.generation.episode import EpisodeRecord, make_unit
+from p2p_data.generation.episode import EXPLORER, AttemptSource, EpisodeRecord, make_unit
 from p2p_data.store.commits import remove_temporaries
 from p2p_data.store.episodes import (
     Store,
@@ -109,8 +109,12 @@ def _config_differences(old: dict, new: dict, prefix: str = "") -> list[str]:
     return diffs
 
 
-def _resume(cfg: GenConfig, out: Path | str) -> Store:
+def _resume(cfg: GenConfig, out: Path | str, attempts_by: str) -> Store:
     store = open_store(out)
+    made_by = store.attrs.get("attempts_by", EXPLORER)
+    if made_by != attempts_by:
+        raise UserError(f"{out} holds attempts by {made_by}, not {attempts_by}; resume it "
+                        f"with the same source, or choose another --out")
     if store.attrs["config_sha256"] != config_hash(cfg):
         diffs = _config_differences(store.attrs["config"], to_dict(cfg))
         raise UserError(f"{out} was made with another config ({'; '.join(diffs)}); pass "
@@ -123,12 +127,13 @@ def _resume(cfg: GenConfig, out: Path | str) -> Store:
     return store
 
 
-def prepare_store(cfg: GenConfig, opts: RunOptions) -> Store:
-    """The store to write into: a new one, the one to resume, or a replaced one."""
+def prepare_store(cfg: GenConfig, opts: RunOptions, attempts_by: str = EXPLORER) -> Store:
+    """The store to write into: a new one, the one to resume, or a replaced one;
+    ``attempts_by``: what chooses its attempts (:class:`AttemptSource`)."""
     out = opts.out
     if is_store(out):
         if opts.resume:
-            return _resume(cfg, out)
+            return _resume(cfg, out, attempts_by)
         if not opts.overwrite:
             store = open_store(out)
             done = sum(len(m["episodes"]) for m in committed_shards(store).values())
@@ -139,20 +144,21 @@ def prepare_store(cfg: GenConfig, opts: RunOptions) -> Store:
     elif not Location.of(out).is_empty_or_missing():
         raise UserError(f"{out} exists and is not a pick2place store; refusing to write into "
                         f"or delete it (choose another --out)")
+    attrs = {**store_attributes(cfg), "attempts_by": attempts_by}
     if is_url(out):
         # an object store has no rename: made in place
-        return create_store(out, cfg.layout(), store_attributes(cfg))
-    return _create_atomically(Path(out), cfg)
+        return create_store(out, cfg.layout(), attrs)
+    return _create_atomically(Path(out), cfg, attrs)
 
 
-def _create_atomically(out: Path, cfg: GenConfig) -> Store:
+def _create_atomically(out: Path, cfg: GenConfig, attrs: dict) -> Store:
     """A new empty store at ``out``, made beside it and renamed into place, so a run killed
     while creating it leaves no half-made store (the caller holds the writer lock, so a
     leftover of such a run is removed)."""
     tmp = out.absolute().parent / f".{out.name}.creating"
     if tmp.exists():
         shutil.rmtree(tmp)
-    create_store(tmp, cfg.layout(), store_attributes(cfg))
+    create_store(tmp, cfg.layout(), attrs)
     os.replace(tmp, out)  # onto a missing or empty folder
     return open_store(out)
 
@@ -168,7 +174,8 @@ def work_units(cfg: GenConfig, shards: list[int], workers: int) -> list[list[int
     return units
 
 
-def _make_unit_args(args: tuple[GenConfig, list[int]]) -> list[EpisodeRecord]:
+def _make_unit_args(args: tuple[GenConfig, list[int], AttemptSource | None]
+                    ) -> list[EpisodeRecord]:
     return make_unit(*args)
 
 
@@ -181,16 +188,16 @@ def _worker_init() -> None:
         ctypes.CDLL(None).prctl(pr_set_pdeathsig, signal.SIGKILL)
 
 
-def _results(cfg: GenConfig, units: list[list[int]], workers: int
-             ) -> Iterator[list[EpisodeRecord]]:
+def _results(cfg: GenConfig, units: list[list[int]], workers: int,
+             source: AttemptSource | None) -> Iterator[list[EpisodeRecord]]:
     if workers == 1 or len(units) <= 1:  # nothing left to make needs no pool
         for unit in units:
-            yield make_unit(cfg, unit)
+            yield make_unit(cfg, unit, source)
         return
     ctx = multiprocessing.get_context("spawn")
     pool = ctx.Pool(min(workers, len(units)), initializer=_worker_init)
     try:
-        yield from pool.imap_unordered(_make_unit_args, [(cfg, u) for u in units])
+        yield from pool.imap_unordered(_make_unit_args, [(cfg, u, source) for u in units])
         pool.close()
     finally:
         pool.terminate()
@@ -198,11 +205,11 @@ def _results(cfg: GenConfig, units: list[list[int]], workers: int
 
 
 def _generate_here(cfg: GenConfig, store: Store, todo: list[int], workers: int,
-                   done: Callable[[int], None]) -> None:
+                   done: Callable[[int], None], source: AttemptSource | None) -> None:
     """Make ``todo``'s episodes in local worker processes; this process writes each shard
     once all its episodes are back."""
     pending: dict[int, list[EpisodeRecord]] = {k: [] for k in todo}
-    for records in _results(cfg, work_units(cfg, todo, workers), workers):
+    for records in _results(cfg, work_units(cfg, todo, workers), workers, source):
         shard = records[0].index // cfg.episodes_per_shard
         pending[shard] += records
         if len(pending[shard]) == len(cfg.shard_range(shard)):
@@ -210,18 +217,24 @@ def _generate_here(cfg: GenConfig, store: Store, todo: list[int], workers: int,
         done(len(records))
 
 
-def generate(cfg: GenConfig, opts: RunOptions) -> GenSummary:
+def generate(cfg: GenConfig, opts: RunOptions, source: AttemptSource | None = None
+             ) -> GenSummary:
     """Generate (or finish) the dataset ``cfg`` at ``opts.out``, holding its writer lock
     (:mod:`p2p_data.store.locks`: a second generator on the same store is refused); returns what
-    was done."""
+    was done. ``source`` chooses the stored attempts (default: the task's explorer); the
+    store's ``attempts_by`` attribute records its name, and a store is resumed only by the
+    same source."""
+    if source is not None and opts.scheduler is not None:
+        raise UserError("a store whose attempts come from another source than the task's "
+                        "explorer is made locally: drop --scheduler")
     lock = nullcontext() if is_url(opts.out) else writer_lock(Path(opts.out))
     with lock:
-        return _generate(cfg, opts)
+        return _generate(cfg, opts, source)
 
 
-def _generate(cfg: GenConfig, opts: RunOptions) -> GenSummary:
+def _generate(cfg: GenConfig, opts: RunOptions, source: AttemptSource | None) -> GenSummary:
     start = time.perf_counter()
-    store = prepare_store(cfg, opts)
+    store = prepare_store(cfg, opts, EXPLORER if source is None else source.name)
     done = committed_shards(store)
     todo = [k for k in range(cfg.n_shards) if k not in done]
     total = sum(len(cfg.shard_range(k)) for k in todo)
@@ -231,7 +244,7 @@ def _generate(cfg: GenConfig, opts: RunOptions) -> GenSummary:
         if opts.scheduler is not None:
             generate_on_cluster(cfg, opts.out, todo, opts.scheduler, bar.update)
         else:
-            _generate_here(cfg, store, todo, opts.workers, bar.update)
+            _generate_here(cfg, store, todo, opts.workers, bar.update, source)
     committed = sum(len(m["episodes"]) for m in committed_shards(store).values())
     return GenSummary(opts.out, total, committed, cfg.n, disk_bytes(opts.out),
                       time.perf_counter() - start)

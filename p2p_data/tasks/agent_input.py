@@ -27,7 +27,7 @@ import trimesh
 from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.camera import Camera, Intrinsics
 from p2p_data.config import from_dict
-from p2p_data.geometry import pose_to_matrix
+from p2p_data.geometry import OrientedBox, pose_to_matrix
 from p2p_data.sim.attempt import Attempt
 from p2p_data.sim.captures import CaptureSet
 from p2p_data.store.episodes import Store, committed_episodes, read_arrays
@@ -73,6 +73,10 @@ class AgentInput:
     end_effector: str = "parallel-jaw"
     """What the scene is picked with (:data:`p2p_data.sim.END_EFFECTORS`): the agent's picks
     must be of this kind."""
+    target_region: OrientedBox | None = None
+    """The region the object must end in where that is the task's instruction (shelf: the
+    target level's free volume, m, world); None where finding the target is the task
+    (block insertion's fixture)."""
 
 
 def from_scene(scene: Scene, task: str) -> AgentInput:
@@ -90,7 +94,7 @@ def from_scene(scene: Scene, task: str) -> AgentInput:
                   lambda: spec.demonstration(scene))
     return AgentInput(task, scene.seed, obs.captures, ov.depth, ov.mask, ov.camera,
                       spec.support_z, spec.view_target(target), truth,
-                      scene.config.end_effector)
+                      scene.config.end_effector, spec.instruction_region(target))
 
 
 def _stored_captures(store: Store, a: dict[str, np.ndarray]) -> CaptureSet:
@@ -137,4 +141,5 @@ def from_store(store: Store, index: int, library: ObjectLibrary | None = None) -
                       decode_depth(a["object_view/depth"]), a["object_view/mask"].astype(bool),
                       Camera(intr, a["object_view/T_world_cam"]), spec.support_z,
                       spec.view_target(target), truth,
-                      store.attrs["task_config"].get("end_effector", "parallel-jaw"))
+                      store.attrs["task_config"].get("end_effector", "parallel-jaw"),
+                      spec.instruction_region(target))

@@ -33,7 +33,7 @@ from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.geometry import OrientedBox
 from p2p_data.sim.attempt import Attempt, Outcome, execute
 from p2p_data.sim.captures import CaptureConfig, CaptureSet, capture
-from p2p_data.sim.object_view import ObjectView, object_view
+from p2p_data.sim.object_view import ObjectView, ObjectViewConfig, object_view
 from p2p_data.sim.state import BodyRecord
 from p2p_data.sim.world import SimConfig, SimEnv
 from p2p_data.store.schema import ArraySpec
@@ -101,6 +101,11 @@ class Task(ABC):
     """How far (m) an agent may plan its insertion past the contact it expects: a task whose
     insertion is a guarded move (it stops on contact, block insertion) lets the move find
     the floor its reconstruction cannot see; 0 where any contact fails (the shelf)."""
+    seat_gap: float = 0.0
+    """Extra gap (m) an agent's seating leaves short of the contact it expects along
+    ``a_insert``, where any contact on the way fails (the shelf): the object's surface lies
+    up to half a voxel beyond the inside voxels its seating is checked with, and the scene's
+    reconstruction errs by millimetres."""
     object_volume: tuple[int, float] = (32, 0.008)
     """An agent's object volume: voxels a side and the voxel edge (m), as fine as the task's
     clearances ask (block insertion's 3 mm slot: 4 mm voxels) and as wide as its largest
@@ -127,6 +132,16 @@ class Task(ABC):
                ycb_root: str = "") -> Any:
         """The task config of ``setting``, with this capture rig and simulator; ``test_set``
         (one of :attr:`test_sets`; empty: the default) and the YCB folder it may need."""
+
+    def instruction_region(self, target: dict[str, np.ndarray]) -> OrientedBox | None:
+        """The region the agent is told to place in (from the episode's ``target/*``
+        arrays), where the task gives one; None (the default) where the target is hidden."""
+        return None
+
+    def object_view(self) -> ObjectViewConfig:
+        """The task's default object view (its framing decides which learned shell UNet
+        suits it: :mod:`p2p_models.object.shell_data`)."""
+        return self.config(self.settings[0], self.capture(), SimConfig()).object_view
 
     @abstractmethod
     def build_scene(self, env: SimEnv, config: Any, seed: int,

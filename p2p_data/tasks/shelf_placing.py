@@ -39,11 +39,24 @@ class ShelfPlacing(Task):
     default_attempts = 0
     max_attempts = 64
     learns_from_demos = False
-    directions = DirectionCone((0.0, 1.0, 0.0), 40.0, 16, 0.0)
+    directions = DirectionCone((0.0, 0.9396926, -0.3420201), 20.0, 16, 0.0)
+    """Into the shelf (+y) and down: 0 to 40 degrees below the horizontal, +-20 degrees of
+    azimuth. Every direction descends, so seating along it ends on the board (or the
+    clutter), not floating against the back wall at whatever height a pixel gave: with the
+    cone about +y clipped at z = 0 (before 2026-12-22) half the 16 directions were level,
+    and random placements along them fell 5-15 cm (``unstable``)."""
     top_down = TopDownBounds((-0.5, 0.7), (-0.8, 0.45), (0.0, 1.2), 0.00625)
     """The widest shelf and the side table, floor to above the roof."""
     target_label = "target region"
     support_z = float(TABLE_TOP)
+    seat_gap = 0.008
+    """Half a voxel (4 mm) and 4 mm of reconstruction error: the object is released 13 mm
+    short of the board or wall it would touch, and falls that far."""
+    object_volume = (48, 0.008)
+    """48 voxels of 8 mm: 34 cm inside the truncation band, against the largest test
+    object's 25 cm (27 cm as its oracle shell's extent, seen from the side), and a 38 cm
+    cube whose inscribed ball (19 cm radius) holds any rotation of every train and test
+    object (at most 14 cm from its box centre)."""
     test_sets = ("ycb-like", "ycb")
 
     def capture(self) -> CaptureConfig:
@@ -84,6 +97,10 @@ class ShelfPlacing(Task):
     def target_box(self, arrays: dict[str, np.ndarray]) -> OrientedBox:
         return OrientedBox(arrays["target/T_world_region"],
                            arrays["target/region_half_extents"])
+
+    def instruction_region(self, target: dict[str, np.ndarray]) -> OrientedBox:
+        """The target region: placing in it is the instruction."""
+        return self.target_box(target)
 
     def pool_notes(self, config: ShelfTaskConfig, split: str) -> list[str]:
         set_name, usable, refused = object_pool(config, split, self.library(config))

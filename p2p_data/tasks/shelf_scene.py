@@ -115,7 +115,10 @@ class ShelfTaskConfig:
     end_effector: str = "parallel-jaw"
     """The shelf is picked with the parallel-jaw gripper (:mod:`p2p_data.sim.gripper`)."""
     capture: CaptureConfig = SHELF_CAPTURE
-    object_view: ObjectViewConfig = field(default_factory=ObjectViewConfig)
+    object_view: ObjectViewConfig = field(default_factory=lambda: ObjectViewConfig(fill=0.7))
+    """The wrist camera frames the object (:mod:`p2p_data.sim.object_view`): its bounding box
+    spans 70% of the image (at most 84 x 112 px), within a framed shell UNet's 128 px crop
+    (:data:`p2p_models.object.shell_data.FRAMED_CROP`)."""
     attempt: AttemptConfig = field(default_factory=lambda: AttemptConfig(
         gripper_contact="record"))
     """The paper's virtual gripper: its contacts while placing are recorded, not failed

@@ -6,7 +6,10 @@ object's stable poses on a horizontal plane, drawn by its quasi-static probabili
 (:func:`trimesh.poses.compute_stable_poses`), turned by a uniform yaw about the vertical, as an
 object lies on the table of the tasks' object view), seen by the object-view camera
 (:class:`p2p_data.sim.object_view.ObjectViewConfig` intrinsics) from a random direction above it
-(elevation U[``elevation_deg``]) at a distance U[``distance``], looking at its centre of mass.
+(elevation U[``elevation_deg``]) at a distance U[``distance``], looking at its centre of mass;
+with ``fill`` (the framed object view of :mod:`p2p_data.sim.object_view`, the shelf's), the
+camera then moves along its line of sight until the object spans U[``fill``] of the image
+(:func:`p2p_data.sim.object_view.framed_distance`, from the first view's mask).
 The shell is ray cast exactly (:func:`p2p_models.object.shell.render_shell`): entry depth, exit
 depth, mask. Everything is drawn from one Generator; sample ``j`` of object ``i`` uses ``[seed,
 i, j]``.
@@ -17,7 +20,7 @@ bounding box (zero outside the image): :func:`crop_window`, :func:`to_inputs`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import trimesh
@@ -28,7 +31,7 @@ from p2p_data.assets.object_sets import load_object, object_names
 from p2p_data.camera import Intrinsics, look_at
 from p2p_data.config import require
 from p2p_data.geometry import make_transform, random_rotation
-from p2p_data.sim.object_view import ObjectViewConfig
+from p2p_data.sim.object_view import FRAMING_STEPS, ObjectViewConfig, framed_distance
 from p2p_models.object.shell import render_shell
 
 DEPTH_SCALE = 0.1
@@ -52,12 +55,17 @@ class ShellDataConfig:
     orientation: str = "resting"
     """One of :data:`ORIENTATIONS` (module docstring); checkpoints made before the option
     (2026-12-20) were trained ``uniform``."""
+    fill: tuple[float, float] | None = None
+    """Framed views: the share of the image the object is framed to, drawn uniformly in this
+    range (module docstring); None: views stay at ``distance``."""
 
     def __post_init__(self) -> None:
         require(self.orientation in ORIENTATIONS, f"orientation must be one of "
                 f"{', '.join(ORIENTATIONS)}, got {self.orientation!r}")
         require(self.objects >= 1 and self.views >= 1, "objects and views must be >= 1")
         require(self.crop % 8 == 0 and self.crop >= 32, "crop must be a multiple of 8, >= 32")
+        require(self.fill is None or 0.05 <= self.fill[0] <= self.fill[1] <= 1.0,
+                f"fill must be a range within [0.05, 1] (share of the image), got {self.fill}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,6 +84,28 @@ class ShellSamples:
         """Intrinsics of sample ``i``'s window (the view's, principal point shifted)."""
         full, (r0, c0), s = view_intrinsics(), self.top_left[i], self.entry.shape[-1]
         return Intrinsics(s, s, full.fx, full.fy, full.cx - c0, full.cy - r0)
+
+
+FILL_SPREAD = 0.1
+"""Training views of a framed object view are framed within this much of its ``fill``."""
+FRAMED_CROP = 128
+"""The crop (px) of a UNet for framed views: a box spanning up to 80% of the 160 x 120 view."""
+
+
+def framing_range(fill: float | None) -> tuple[float, float] | None:
+    """The ``ShellDataConfig.fill`` range that trains a UNet for an object view framed to
+    ``fill`` (:data:`FILL_SPREAD` either side, within [0.05, 1]); None for unframed views."""
+    if fill is None:
+        return None
+    return max(0.05, fill - FILL_SPREAD), min(1.0, fill + FILL_SPREAD)
+
+
+def for_framing(data: ShellDataConfig, fill: float | None) -> ShellDataConfig:
+    """``data`` for an object view framed to ``fill`` (None: unframed, ``data`` itself): its
+    :func:`framing_range` and the :data:`FRAMED_CROP` that holds the framed object."""
+    if fill is None:
+        return data
+    return replace(data, fill=framing_range(fill), crop=FRAMED_CROP)
 
 
 def view_intrinsics() -> Intrinsics:
@@ -157,8 +187,13 @@ def _sample(mesh, rng: np.random.Generator, cfg: ShellDataConfig, poses: Poses |
     el = np.radians(rng.uniform(*cfg.elevation_deg))
     az = rng.uniform(-np.pi, np.pi)
     dist = rng.uniform(*cfg.distance)
-    eye = dist * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
-    shell = render_shell(m, view_intrinsics(), look_at(eye, (0.0, 0.0, 0.0)))
+    ray = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    shell = render_shell(m, view_intrinsics(), look_at(dist * ray, (0.0, 0.0, 0.0)))
+    if cfg.fill is not None:
+        ov, fill = ObjectViewConfig(), rng.uniform(*cfg.fill)
+        for _ in range(FRAMING_STEPS):
+            dist = framed_distance(shell.mask, dist, fill, ov.min_distance, ov.max_distance)
+            shell = render_shell(m, view_intrinsics(), look_at(dist * ray, (0.0, 0.0, 0.0)))
     tl = crop_window(shell.mask, cfg.crop)
     return (crop(shell.entry, tl, cfg.crop), crop(shell.exit, tl, cfg.crop),
             crop(shell.mask, tl, cfg.crop), tl)

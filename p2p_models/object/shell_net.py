@@ -168,16 +168,30 @@ def load_checkpoint(path: Path) -> tuple[ShellUNet, ShellTrainConfig, dict[str, 
     return net.eval(), cfg, ckpt
 
 
+def check_framing(cfg: ShellTrainConfig, fill: float | None, where: str) -> None:
+    """A :class:`p2p_data.errors.ConfigError` unless a UNet trained with ``cfg`` suits an
+    object view framed to ``fill`` (None: unframed): unframed views need an unframed UNet,
+    a framed one a UNet whose ``data.fill`` range holds it."""
+    got = cfg.data.fill
+    ok = got is None if fill is None else got is not None and got[0] <= fill <= got[1]
+    trained = "unframed views" if got is None else f"views framed to {got[0]:.2f}-{got[1]:.2f}"
+    wanted = "unframed" if fill is None else f"framed to {fill:.2f} of the image"
+    hint = "" if fill is None else f" --fill {fill:g}"
+    require(ok, f"{where} was trained on {trained}, but this task's object view is {wanted}; "
+            f"train one for it: p2p-bench train-shell{hint}")
+
+
 class LearnedShell:
     """A trained UNet as a :class:`p2p_models.object.shell.ShellPredictor`."""
 
-    def __init__(self, net: ShellUNet, crop_size: int = 96) -> None:
-        self.net, self.crop = net.eval(), crop_size
+    def __init__(self, net: ShellUNet, crop_size: int = 96,
+                 config: ShellTrainConfig | None = None) -> None:
+        self.net, self.crop, self.config = net.eval(), crop_size, config
 
     @classmethod
     def from_checkpoint(cls, path: Path) -> LearnedShell:
         net, cfg, _ = load_checkpoint(path)
-        return cls(net, cfg.data.crop)
+        return cls(net, cfg.data.crop, cfg)
 
     def predict_exit(self, entry: np.ndarray, mask: np.ndarray, intr: Intrinsics
                      ) -> np.ndarray:

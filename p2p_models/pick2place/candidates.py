@@ -15,7 +15,7 @@ From an :class:`p2p_data.tasks.agent_input.AgentInput`:
 3. the **scene representation** fitted to the 24 captures (``tsdf``: open3d's fused TSDF;
    ``nerf``: :mod:`p2p_models.scene.nerf`), and the **insertion directions**, evenly in a
    cone (:func:`p2p_models.scene.views.insertion_directions`) whose axis and width are
-   task priors: shelf, 16 directions within 40 degrees of +y (into the shelf), never upward;
+   task priors: shelf, 16 directions into the shelf (+y), 0-40 degrees downwards, +-20 of azimuth;
    block insertion, 128 directions within 88 degrees of straight down (ID slots tilt 4-46
    degrees from vertical, OOD 51-83), refined around the best-scoring ones in 4 rounds
    (:mod:`p2p_models.pick2place.refinement`), since a steep slot must be entered within a
@@ -193,6 +193,9 @@ class Candidates:
     floor_z: float | None = None
     """Views show nothing below this world height (m); None: everything
     (:attr:`CandidateConfig.hide_support`)."""
+    seat_gap: float = 0.0
+    """Extra gap (m) the seating leaves short of the expected contact
+    (:attr:`p2p_data.tasks.base.Task.seat_gap`)."""
 
     def view_depth(self, T_world_V: np.ndarray) -> np.ndarray:
         """(H, W) float32 depth (m) of a placement view at ``T_world_V``, 0 = nothing (and
@@ -265,7 +268,7 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     floor = inp.support_z + SUPPORT_MARGIN if cfg.hide_support else None
     depths = np.stack([_view_depth(scene, intr, T, floor) for T in views])
     return Candidates(shell, tsdf, grasps, volumes, scene, intr, dirs, views, depths,
-                      target, distance, cfg.press, floor)
+                      target, distance, cfg.press, floor, get_task(inp.task).seat_gap)
 
 
 def view_target(inp: AgentInput, shell: Shell, cfg: CandidateConfig) -> np.ndarray:

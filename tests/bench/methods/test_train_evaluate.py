@@ -100,6 +100,8 @@ def test_train_then_evaluate_block_insertion(demos, shell, tmp_path, capsys, mon
     assert saved["shell_sha256"] is None
 
 
+@pytest.mark.slow  # two block-insertion decisions, about 2 minutes; the mean of logits and
+# the ranking it gives are checked fast in tests/models/pick2place/test_ensemble.py
 def test_an_ensemble_of_a_checkpoint_twice_decides_as_the_checkpoint(demos, tmp_path, capsys):
     """``p2p-bench ensemble`` makes a checkpoint that evaluate takes as any other; the mean of
     one model's logits twice is that model's, so the episode ends the same way."""

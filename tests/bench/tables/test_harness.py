@@ -100,10 +100,11 @@ def test_block_smoke_run_writes_every_cell_and_report_fills_table1(block_runs, t
                                             "id").with_suffix(".json").read_text())
                        for m in ("pick2place", "pick2place-oracle-shell"))
     assert learned["checkpoint"] == oracle["checkpoint"]
-    assert learned["candidates"]["shell_checkpoint"] == str(shell_path(block_runs))
+    shell = shell_path(block_runs, "block-insertion")
+    assert learned["candidates"]["shell_checkpoint"] == str(shell)
     assert (learned["candidates"]["shell"], oracle["candidates"]["shell"]) == ("learned",
                                                                                "oracle")
-    assert shell_path(block_runs).exists()
+    assert shell.exists() and shell.name == "shell_unet.pt"  # block insertion: unframed
     assert bench_main(["report", "--runs", str(block_runs), "--out", str(tmp_path)]) == 0
     t1 = _csv(tmp_path / "table1_block_insertion.csv")
     for row in t1[1:3]:  # the ladder: no demos, so every demo column holds its rows
@@ -156,6 +157,13 @@ def test_shelf_smoke_run_and_report_fills_table2(tmp_path, capsys):
         "GT-State MLP", "TransporterNet-SE(3)", "Pick2Place",
         "Pick2Place, oracle shell (ablation)"]
     assert t2[5][1] in ("0.0", "100.0") and t2[5][2] in ("0.0", "100.0")  # Pick2Place ran
+    # the shelf's object view is framed: its learned shell is a UNet trained for that framing
+    shell = shell_path(runs, "shelf")
+    assert shell.name == "shell_unet-fill70.pt" and shell.exists()
+    assert not (runs / "checkpoints" / "shell_unet.pt").exists()
+    rows = json.loads(rows_path(runs, TrainCell("shelf", "pick2place", 0, 0), "full")
+                      .with_suffix(".json").read_text())
+    assert rows["candidates"]["shell_checkpoint"] == str(shell)
     long = {(r["method"], r["column"]): r
             for r in csv.DictReader(open(runs / "results_long.csv")) if r["table"] == "shelf"}
     for (method, _), r in long.items():
@@ -206,6 +214,7 @@ def _rows_without_timing(runs):
     return out
 
 
+@pytest.mark.slow  # a whole smoke table again, on 2 workers: about 2 minutes
 def test_a_table_on_a_dask_cluster_gives_the_local_run_s_rows(block_runs, tmp_path, capsys):
     import distributed
 

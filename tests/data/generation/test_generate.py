@@ -104,7 +104,7 @@ def test_a_folder_that_is_not_a_store_is_left_alone(tmp_path, capsys):
 def test_a_failing_episode_is_named_with_its_seed(tmp_path, monkeypatch, capsys):
     import p2p_data.generation.episode as gen
 
-    def broken(cfg, index, library=None):
+    def broken(cfg, index, library=None, source=None):
         raise RuntimeError("no stable scene")
 
     monkeypatch.setattr(gen, "record_episode", broken)

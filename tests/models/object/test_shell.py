@@ -150,3 +150,29 @@ def test_bad_checkpoints_are_clear_errors(tmp_path):
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(UserError, match="not a readable checkpoint"):
         load_checkpoint(tmp_path / "junk.pt")
+
+
+def test_framed_samples_fill_their_range_and_a_unet_checks_its_framing():
+    from p2p_data.sim.object_view import mask_fill
+    from p2p_models.object.shell_data import FRAMED_CROP, for_framing, view_intrinsics
+    from p2p_models.object.shell_net import ShellTrainConfig, check_framing
+
+    base = ShellDataConfig(objects=4, views=2)
+    assert for_framing(base, None) == base
+    cfg = for_framing(base, 0.7)
+    assert cfg.fill == pytest.approx((0.6, 0.8)) and cfg.crop == FRAMED_CROP == 128
+    framed, fixed = make_samples(cfg), make_samples(base)
+    size = (view_intrinsics().height, view_intrinsics().width)
+    fills = [mask_fill(uncrop(m, tl, size)) for m, tl in zip(framed.mask, framed.top_left,
+                                                                    strict=True)]
+    # about the drawn 60-80%; the smallest shapes (4-5 cm) stop at the nearest distance, 0.08 m
+    assert 0.6 <= np.median(fills) <= 0.8 and 0.35 < min(fills) and max(fills) < 0.85
+    assert framed.mask.sum() > 3 * fixed.mask.sum()  # the small synthetic shapes come closer
+    framed_unet = ShellTrainConfig(data=cfg)
+    check_framing(framed_unet, 0.7, "a.pt")
+    check_framing(ShellTrainConfig(), None, "b.pt")
+    with pytest.raises(UserError, match=r"trained on unframed views.*--fill 0\.7"):
+        check_framing(ShellTrainConfig(), 0.7, "b.pt")
+    with pytest.raises(UserError, match=r"framed to 0\.60-0\.80, but this task's object "
+                                        r"view is unframed"):
+        check_framing(framed_unet, None, "a.pt")

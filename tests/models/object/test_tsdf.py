@@ -104,3 +104,50 @@ def test_rotation_batches_and_identity():
     out = rotate_tsdf(vol, Rz)[0]
     assert out[4, 6, 4] == pytest.approx(-1.0, abs=1e-5)  # now at +y
     assert out[0, 0, 0] == pytest.approx(1.0)  # outside stays outside
+
+
+@pytest.fixture(scope="module")
+def shelf_objects():
+    """(key, mesh) of every item of the shelf's train and test pools."""
+    from p2p_data.assets.object_library import ObjectLibrary
+    from p2p_data.tasks.shelf_scene import ShelfTaskConfig, object_pool
+
+    cfg, lib, out = ShelfTaskConfig(), ObjectLibrary("hull"), []
+    for split in ("train", "test"):
+        set_name, names, _ = object_pool(cfg, split, lib)
+        out += [(f"{set_name}/{n}", lib.get(set_name, n).mesh) for n in names]
+    return out
+
+
+def test_the_shelf_volume_holds_every_train_and_test_object_at_any_rotation(shelf_objects):
+    from p2p_data.tasks import get_task
+
+    res, voxel = get_task("shelf").object_volume
+    cfg = TSDFConfig(resolution=res, voxel_size=voxel)
+    span = res * voxel - 2 * cfg.truncation
+    sides, radii = {}, {}
+    for key, mesh in shelf_objects:
+        sides[key] = float(np.ptp(mesh.vertices, axis=0).max())
+        centre = mesh.bounds.mean(axis=0)  # the volume centres on the bounding box
+        radii[key] = float(np.linalg.norm(mesh.vertices - centre, axis=1).max())
+    assert len(sides) == 128
+    assert max(sides.values()) < span  # every object fits, as it lies in any axis frame
+    assert max(radii.values()) < res * voxel / 2  # and in the inscribed ball: any rotation
+    assert max(sides.values()) > 32 * 0.008 - 2 * 3 * 0.008  # the old 32 x 8 mm did not
+
+
+def test_the_largest_shelf_object_gets_a_tsdf_the_old_volume_refused(shelf_objects):
+    from p2p_data.tasks import get_task
+    from p2p_models.object.tsdf import ObjectTooLarge
+
+    key, mesh = max(shelf_objects, key=lambda km: np.ptp(km[1].vertices, axis=0).max())
+    side = int(np.argmax(np.ptp(mesh.vertices, axis=0)))
+    eye = np.zeros(3)
+    eye[(side + 1) % 3] = 0.5  # looking across the longest side
+    cam = look_at(eye, (0.0, 0.0, 0.0), up=np.eye(3)[side])
+    shell = render_shell(mesh, INTR, cam)
+    res, voxel = get_task("shelf").object_volume
+    tsdf = shell_tsdf(shell, TSDFConfig(resolution=res, voxel_size=voxel))
+    assert (tsdf.values < 0).sum() > 100, key
+    with pytest.raises(ObjectTooLarge, match=r"raise TSDFConfig\.resolution"):
+        shell_tsdf(shell, TSDFConfig())

@@ -28,11 +28,23 @@ def demos(tmp_path_factory):
     return out
 
 
-def _train(demos, out, batch=2):
-    return ["train", "--data", str(demos), "--episodes", "2", "--steps", "3", "--batch",
+def _train(demos, out, batch=2, steps=3):
+    return ["train", "--data", str(demos), "--episodes", "2", "--steps", str(steps), "--batch",
             str(batch), "--seed", "1", "--out", str(out), "--no-progress"]
 
 
+def test_two_processes_train_and_rank_0_alone_writes(demos, tmp_path):
+    """The default suite's smoke of data-parallel training (the equivalence test is slow)."""
+    out = tmp_path / "two.pt"
+    run = subprocess.run([TORCHRUN, "--standalone", "--nproc-per-node", "2", "-m",
+                          "p2p_bench.cli.main", *_train(demos, out, steps=1)],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.count("on 2 process(es)") == 1  # rank 0 alone reports
+    assert load_affordance(out)[1]["metrics"]["processes"] == 2
+
+
+@pytest.mark.slow  # three trainings, about 3 minutes
 def test_two_processes_train_the_same_model_as_one(demos, tmp_path, capsys):
     one, two = tmp_path / "one.pt", tmp_path / "two.pt"
     assert bench_main(_train(demos, one)) == 0

@@ -1,0 +1,303 @@
+"""Trial and error for a task learned from sparse reward (the shelf): rounds of attempts that
+Pick2Place chooses among its own candidates, stored as datasets, the model retrained on all.
+
+As the paper, without demonstrations: a round
+
+1. **collects**: ``scenes`` new training scenes (train split, generation base seed
+   :func:`round_seed`), ``attempts`` per scene, each from the scene's snapshot
+   (:class:`PolicyAttempts` as generation's attempt source,
+   :class:`p2p_data.generation.episode.AttemptSource`). The episode's candidates are made
+   once (shell, TSDF, grasps, views) and every placement is scored in one batched pass
+   (:func:`p2p_models.pick2place.policy.rank_placements`); each attempt is, with probability
+   ``epsilon`` or while there is no model yet (round 0), a random candidate placement at a
+   pixel whose surface faces up (:func:`upward_pixels`: a support to set the object on), else
+   the next of the model's ranked placements (``apart_px`` from the ones of the same view
+   and grasp already tried); either way one admissible in the workspace that puts the
+   object, as the agent models it, inside the target region (the instruction,
+   :attr:`p2p_data.tasks.agent_input.AgentInput.target_region`: :func:`in_region`);
+2. **trains** Pick2Place afresh on every round's store so far (``p2p-bench train``'s
+   labelling and held-out plateau: :func:`p2p_bench.methods.pick2place.train_pick2place`),
+   the next round's policy.
+
+``rounds.csv`` in the output folder has one row per round: attempts, successes (the paper's
+criterion) and strict successes, the positive rate, the total so far, the checkpoint. The
+last round's checkpoint is the final model; the stores are the data the baselines learn
+from too. A rerun resumes: a round whose store is complete and checkpoint written is kept.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from p2p_bench.methods.rollout import admissible, in_region, placement_at
+from p2p_data.config import require, to_json
+from p2p_data.errors import UserError
+from p2p_data.generation.config import GenConfig
+from p2p_data.generation.generate import RunOptions, generate
+from p2p_data.geometry import OrientedBox
+from p2p_data.sim.attempt import Attempt, Outcome
+from p2p_data.store.episodes import committed_episodes, open_store, read_arrays
+from p2p_data.tasks import Scene, get_task, run_attempt
+from p2p_data.tasks.agent_input import from_scene
+from p2p_models.checkpoints import file_sha256, load_affordance
+from p2p_models.object.shell_net import LearnedShell
+from p2p_models.object.tsdf import ObjectTooLarge
+from p2p_models.pick2place.affordance import view_normals
+from p2p_models.pick2place.candidates import CandidateConfig, Candidates, make_candidates
+from p2p_models.pick2place.labels import CLEARANCE
+from p2p_models.pick2place.policy import Placement, rank_placements
+from p2p_models.pick2place.seating import seat
+from p2p_models.plateau import PlateauConfig
+
+SUPPORT_DEG = 30.0
+"""An exploratory placement's pixel sees a surface facing up within this angle: a support
+(the board, the top of a clutter object), not a wall the object would float against."""
+ROUNDS_CSV = "rounds.csv"
+ROUND_COLUMNS = ("round", "scenes", "attempts", "successes", "strict_successes",
+                 "positive_rate", "total_successes", "policy", "checkpoint")
+
+
+def round_seed(seed: int, r: int) -> int:
+    """Generation base seed of round ``r``'s scenes: never a store's default base seed 0, and
+    different for every (seed, round) with ``r`` < 100."""
+    return 1000 + 100 * seed + r
+
+
+@dataclass(frozen=True)
+class PolicyAttempts:
+    """Pick2Place's attempts in a scene (module docstring, step 1); picklable: the checkpoint
+    is loaded once per process. ``checkpoint`` empty: every attempt is random (round 0)."""
+
+    task: str = "shelf"
+    checkpoint: str = ""
+    shell_checkpoint: str = ""
+    """The learned shell's UNet the candidates are built on; empty: the true mesh's shell."""
+    epsilon: float = 0.3
+    top: int = 400
+    apart_px: int = 6
+    support_deg: float | None = SUPPORT_DEG
+    """Exploratory pixels see a surface facing up within this angle (:func:`upward_pixels`);
+    None: any valid pixel."""
+
+    def __post_init__(self) -> None:
+        require(0.0 <= self.epsilon <= 1.0, f"epsilon must be in [0, 1], got {self.epsilon}")
+        require(self.top >= 1 and self.apart_px >= 0, "top must be >= 1, apart_px >= 0")
+
+    @property
+    def name(self) -> str:
+        """What chose the attempts (the store's ``attempts_by``)."""
+        who = (f"pick2place {file_sha256(self.checkpoint)[:12]} epsilon {self.epsilon:g}"
+               if self.checkpoint else "pick2place untrained (random candidates)")
+        shell = (f"learned shell {file_sha256(self.shell_checkpoint)[:12]}"
+                 if self.shell_checkpoint else "oracle shell")
+        return f"{who}, {shell}"
+
+    def candidate_config(self) -> CandidateConfig:
+        if not self.shell_checkpoint:
+            return CandidateConfig.for_task(self.task)
+        return CandidateConfig.for_task(self.task, shell="learned",
+                                        shell_checkpoint=self.shell_checkpoint)
+
+    def __call__(self, scene: Scene, n: int, rng: np.random.Generator
+                 ) -> list[tuple[Attempt, Outcome]]:
+        model, predictor = _loaded(self.checkpoint, self.shell_checkpoint)
+        inp = from_scene(scene, self.task)
+        try:
+            c = make_candidates(inp, self.candidate_config(), rng, predictor)
+        except ObjectTooLarge:
+            return []
+        ws, region = admissible(scene.workspace), in_region(c, inp.target_region)
+
+        def ok(p: Placement) -> bool:
+            return ws(p) and region(p)
+        greedy = (ranked_distinct(model, c, ok, self.top, self.apart_px) if model is not None
+                  else [])
+        up = upward_pixels(c, self.support_deg if self.support_deg is not None else 180.0)
+        out: list[tuple[Attempt, Outcome]] = []
+        for _ in range(4 * n):  # a random draw may be inadmissible: a few more tries
+            if len(out) == n:
+                break
+            explore = not greedy or rng.random() < self.epsilon
+            p = (region_placement(c, inp.target_region, rng, up=up) if explore
+                 else greedy.pop(0))
+            if p is None or not ok(p):
+                continue
+            p = seat(p, c, CLEARANCE, c.press)
+            if not ok(p):  # seated, it slid out
+                continue
+            attempt = Attempt(p.T_pick, p.a_insert, p.T_place)
+            out.append((attempt, run_attempt(scene, attempt)))
+        return out
+
+
+@functools.lru_cache(maxsize=2)
+def _loaded(checkpoint: str, shell_checkpoint: str):
+    model = load_affordance(Path(checkpoint))[0] if checkpoint else None
+    shell = LearnedShell.from_checkpoint(Path(shell_checkpoint)) if shell_checkpoint else None
+    return model, shell
+
+
+def ranked_distinct(model, c: Candidates, ok, top: int, apart_px: int) -> list[Placement]:
+    """The model's ``top`` ranked placements that ``ok`` admits, leaving out any within
+    ``apart_px`` pixels of a better one of the same view and grasp."""
+    ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
+                             c.T_world_C, top=top, clearance=CLEARANCE,
+                             volumes=c.grasp_volumes)
+    kept: list[Placement] = []
+    for p in ranked:
+        if not ok(p):
+            continue
+        if any(q.view == p.view and q.grasp == p.grasp
+               and max(abs(q.uv[0] - p.uv[0]), abs(q.uv[1] - p.uv[1])) <= apart_px
+               for q in kept):
+            continue
+        kept.append(p)
+    return kept
+
+
+def upward_pixels(c: Candidates, min_up_deg: float = SUPPORT_DEG) -> list[np.ndarray]:
+    """Per view, the (N, 2) pixels (u, v) whose reconstructed surface faces up, its normal
+    within ``min_up_deg`` of world +z (:func:`p2p_models.pick2place.affordance.view_normals`):
+    where an object can be set down."""
+    n_xy = view_normals(torch.from_numpy(c.depths), c.intrinsics.fy).numpy()  # (V, 2, H, W)
+    n_z = -np.sqrt(np.clip(1.0 - (n_xy ** 2).sum(axis=1), 0.0, 1.0))  # facing the camera
+    n_view = np.stack([n_xy[:, 0], n_xy[:, 1], n_z], axis=1)
+    up = np.einsum("vj,vjhw->vhw", c.views[:, 2, :3], n_view)  # world z of the normal
+    ok = (up >= np.cos(np.radians(min_up_deg))) & (np.abs(n_xy).sum(axis=1) > 0)
+    if min_up_deg >= 180.0:  # any pixel that sees something
+        ok = c.depths > 0
+    return [np.argwhere(o)[:, ::-1] for o in ok]
+
+
+def region_placement(c: Candidates, region: OrientedBox | None, rng: np.random.Generator,
+                     tries: int = 256, up: list[np.ndarray] | None = None
+                     ) -> Placement | None:
+    """A random placement: a random view, grasp and one of the view's :func:`upward_pixels`
+    (``up``, when already made), that puts the object, as the agent models it, inside
+    ``region`` (:func:`in_region`); the first of ``tries`` draws that does, else None."""
+    ok, up = in_region(c, region), up if up is not None else upward_pixels(c)
+    if not c.grasps:
+        return None
+    for _ in range(tries):
+        vi = int(rng.integers(len(c.views)))
+        if len(up[vi]) == 0:
+            continue
+        u, v = up[vi][int(rng.integers(len(up[vi])))]
+        p = placement_at(c, vi, int(rng.integers(len(c.grasps))), (int(u), int(v)))
+        if ok(p):
+            return p
+    return None
+
+
+@dataclass(frozen=True)
+class TrialsConfig:
+    """The rounds (module docstring)."""
+
+    task: str = "shelf"
+    rounds: int = 4
+    scenes: int = 32
+    attempts: int = 16
+    epsilon: float = 0.3
+    seed: int = 0
+    shell_checkpoint: str = ""
+    workers: int = 1
+    plateau: PlateauConfig = field(default_factory=PlateauConfig)
+    """When each round's training stops (its held-out plateau, at most ``max_steps``)."""
+
+    def __post_init__(self) -> None:
+        require(not get_task(self.task).learns_from_demos, f"{self.task} learns from "
+                f"demonstrations; trial and error is for a task of sparse reward (shelf)")
+        require(1 <= self.rounds < 100, f"rounds must be in 1..99, got {self.rounds}")
+        require(self.scenes >= 1, f"scenes must be >= 1, got {self.scenes}")
+        require(1 <= self.attempts <= get_task(self.task).max_attempts,
+                f"attempts must be in 1..{get_task(self.task).max_attempts}")
+        require(0.0 <= self.epsilon <= 1.0, f"epsilon must be in [0, 1], got {self.epsilon}")
+        require(not self.shell_checkpoint or Path(self.shell_checkpoint).is_file(),
+                f"--shell-checkpoint {self.shell_checkpoint}: no such file (p2p-bench "
+                f"train-shell makes one)")
+
+
+def round_dir(out: Path, r: int) -> Path:
+    return out / f"round-{r}"
+
+
+def store_counts(store_path: Path) -> dict[str, int]:
+    """Scenes, attempts, successes and strict successes stored in a trials store (strict:
+    each attempt's recorded ``strict_success``, :mod:`p2p_data.tasks.shelf_scene`)."""
+    store = open_store(store_path, mode="r")
+    counts = {"scenes": 0, "attempts": 0, "successes": 0, "strict_successes": 0}
+    for i, entry in sorted(committed_episodes(store).items()):
+        a = read_arrays(store, i, ["attempts/reward", "attempts/reason"])
+        used = a["attempts/reason"] >= 0
+        details = entry["meta"]["attempts"]
+        counts["scenes"] += 1
+        counts["attempts"] += int(used.sum())
+        counts["successes"] += int((a["attempts/reward"][used] == 1).sum())
+        counts["strict_successes"] += sum(
+            1 for d in details if (d.get("details") or {}).get("strict_success"))
+    return counts
+
+
+def _collect(cfg: TrialsConfig, r: int, policy: PolicyAttempts, out: Path,
+             progress: bool) -> Path:
+    store = round_dir(out, r) / "store"
+    gen = GenConfig(task=cfg.task, n=cfg.scenes, split="train", seed=round_seed(cfg.seed, r),
+                    attempts=cfg.attempts)
+    generate(gen, RunOptions(store, workers=cfg.workers, resume=store.exists(),
+                             progress=progress), policy)
+    return store
+
+
+def _train(cfg: TrialsConfig, r: int, stores: list[Path], progress: bool) -> Path:
+    from p2p_bench.methods.pick2place import TrainRunConfig, train_pick2place
+
+    ckpt = round_dir(Path(stores[-1]).parent.parent, r) / "pick2place.pt"
+    if ckpt.exists():
+        return ckpt
+    run = TrainRunConfig(task=cfg.task, data=tuple(str(s) for s in stores), seed=cfg.seed,
+                         plateau=cfg.plateau, shell_checkpoint=cfg.shell_checkpoint)
+    part = ckpt.with_suffix(".part.pt")
+    train_pick2place(run, part, progress)
+    for p in part.parent.glob(part.stem + "*"):  # the checkpoint and its loss log
+        p.rename(p.with_name(p.name.replace(".part", "")))
+    return ckpt
+
+
+def run_trials(cfg: TrialsConfig, out: Path, progress: bool = True) -> list[dict[str, Any]]:
+    """Every round (module docstring); the rows of ``rounds.csv``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    saved = out / "trials.json"
+    if saved.exists() and saved.read_text() != to_json(cfg):
+        raise UserError(f"{out} holds rounds of another trials config; choose another --out")
+    saved.write_text(to_json(cfg))
+    rows, stores, ckpt, total = [], [], "", 0
+    for r in range(cfg.rounds):
+        policy = PolicyAttempts(cfg.task, ckpt, cfg.shell_checkpoint,
+                                1.0 if not ckpt else cfg.epsilon)
+        stores.append(_collect(cfg, r, policy, out, progress))
+        counts = store_counts(stores[-1])
+        total += counts["successes"]
+        ckpt = str(_train(cfg, r, stores, progress))
+        rows.append({"round": r, **{k: counts[k] for k in ("scenes", "attempts", "successes",
+                                                           "strict_successes")},
+                     "positive_rate": round(counts["successes"] / max(1, counts["attempts"]),
+                                            4),
+                     "total_successes": total, "policy": policy.name, "checkpoint": ckpt})
+        _write_rows(out / ROUNDS_CSV, rows)
+    return rows
+
+
+def _write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=ROUND_COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+

@@ -1,0 +1,138 @@
+"""Trial and error on the shelf: attempts from Pick2Place's own candidates, stored as
+datasets whose provenance they record, and rounds that retrain on them."""
+
+import csv
+
+import numpy as np
+import pytest
+
+from p2p_bench.methods.rollout import admissible, random_placement
+from p2p_bench.methods.trials import (
+    PolicyAttempts,
+    TrialsConfig,
+    in_region,
+    ranked_distinct,
+    region_placement,
+    round_seed,
+    run_trials,
+    store_counts,
+    upward_pixels,
+)
+from p2p_data.errors import UserError
+from p2p_data.generation.config import GenConfig
+from p2p_data.generation.generate import RunOptions, generate
+from p2p_data.geometry import transform_points
+from p2p_data.seeding import episode_seed
+from p2p_data.sim.world import SimEnv
+from p2p_data.store.episodes import committed_episodes, open_store, read_arrays
+from p2p_data.tasks import build_scene
+from p2p_data.tasks.agent_input import from_scene
+from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
+from p2p_models.pick2place.candidates import CandidateConfig, make_candidates
+from p2p_models.plateau import PlateauConfig
+
+SEED = episode_seed(round_seed(0, 0), "shelf", "train", 0)
+
+
+@pytest.fixture(scope="module")
+def shelf_candidates():
+    """A training scene's agent input, candidates (true shell) and workspace check."""
+    cfg = GenConfig(task="shelf", n=1, split="train").task_config()
+    with SimEnv(cfg.sim) as env:
+        scene = build_scene(env, cfg, SEED)
+        inp = from_scene(scene, "shelf")
+        c = make_candidates(inp, CandidateConfig.for_task("shelf"), np.random.default_rng(0))
+        return inp, c, admissible(scene.workspace)
+
+
+def test_exploration_puts_the_modelled_object_in_the_target_region(shelf_candidates):
+    inp, c, _ = shelf_candidates
+    assert inp.target_region is not None  # the shelf's instruction
+    inside, region, rng = c.tsdf.inside_points(), inp.target_region, np.random.default_rng(1)
+    ok = in_region(c, region)
+    drawn = [region_placement(c, region, rng) for _ in range(10)]
+    assert all(p is not None and ok(p) for p in drawn)
+    for p in drawn:
+        assert region.contains(transform_points(p.T_world_O, inside), margin=-0.005).all()
+        assert np.allclose(p.a_insert, c.views[p.view][:3, 2])
+    # a plain random candidate often does not: the check is what keeps them in
+    plain = [random_placement(c, rng) for _ in range(40)]
+    assert sum(ok(p) for p in plain if p is not None) < 20
+    assert in_region(c, None)(plain[0])  # no region: anything
+
+
+def test_greedy_placements_are_ranked_admissible_and_apart(shelf_candidates):
+    _, c, ok = shelf_candidates
+    model = AffordanceModel(AffordanceConfig(object_stride=2,
+                                             tsdf_resolution=c.tsdf.values.shape[0]))
+    kept = ranked_distinct(model, c, ok, top=200, apart_px=6)
+    assert kept and all(ok(p) for p in kept)
+    assert [p.score for p in kept] == sorted((p.score for p in kept), reverse=True)
+    for i, p in enumerate(kept):
+        for q in kept[:i]:
+            if (q.view, q.grasp) == (p.view, p.grasp):
+                assert max(abs(q.uv[0] - p.uv[0]), abs(q.uv[1] - p.uv[1])) > 6
+
+
+def test_a_policy_store_records_its_source_and_counts_its_successes(tmp_path):
+    source = PolicyAttempts("shelf", epsilon=1.0)
+    cfg = GenConfig(task="shelf", n=1, split="train", seed=round_seed(0, 0), attempts=3)
+    out = tmp_path / "store"
+    generate(cfg, RunOptions(out, progress=False), source)
+    store = open_store(out, mode="r")
+    assert store.attrs["attempts_by"] == source.name == \
+        "pick2place untrained (random candidates), oracle shell"
+    a = read_arrays(store, 0, ["attempts/reward", "attempts/reason"])
+    details = committed_episodes(store)[0]["meta"]["attempts"]
+    assert (a["attempts/reason"] >= 0).sum() == len(details) == 3
+    counts = store_counts(out)
+    assert counts["attempts"] == 3 and counts["successes"] == int(a["attempts/reward"].sum())
+    assert counts["strict_successes"] <= counts["successes"]
+    with pytest.raises(UserError, match="holds attempts by pick2place untrained"):
+        generate(cfg, RunOptions(out, resume=True, progress=False))  # the explorer
+
+
+def test_two_rounds_collect_then_train_on_every_store(tmp_path, capsys):
+    cfg = TrialsConfig(rounds=2, scenes=1, attempts=2, plateau=PlateauConfig(max_steps=2))
+    rows = run_trials(cfg, tmp_path / "t", progress=False)
+    assert [r["round"] for r in rows] == [0, 1]
+    assert rows[0]["policy"].startswith("pick2place untrained")
+    assert rows[1]["policy"].startswith("pick2place ") and "epsilon 0.3" in rows[1]["policy"]
+    assert rows[1]["total_successes"] == rows[0]["successes"] + rows[1]["successes"]
+    written = list(csv.DictReader(open(tmp_path / "t" / "rounds.csv")))
+    assert [int(r["attempts"]) for r in written] == [r["attempts"] for r in rows]
+    for r in range(2):
+        assert (tmp_path / "t" / f"round-{r}" / "pick2place.pt").is_file()
+        assert store_counts(tmp_path / "t" / f"round-{r}" / "store")["scenes"] == 1
+    again = run_trials(cfg, tmp_path / "t", progress=False)  # resumes: nothing new
+    assert again == rows
+    with pytest.raises(UserError, match="another trials config"):
+        run_trials(TrialsConfig(rounds=3, scenes=1, attempts=2), tmp_path / "t")
+
+
+def _plane_depth(intr, T_world_V, normal, point):
+    """(H, W) z-depth of the plane (``normal``, ``point``) seen from ``T_world_V``."""
+    u, v = np.meshgrid(np.arange(intr.width), np.arange(intr.height))
+    rays = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones_like(u, float)],
+                    axis=-1)  # camera frame, z = 1
+    world = rays @ T_world_V[:3, :3].T
+    t = ((np.asarray(point) - T_world_V[:3, 3]) @ normal) / (world @ normal)
+    return np.where(t > 0, t, 0.0).astype(np.float32)
+
+
+def test_upward_pixels_are_the_floor_not_the_wall():
+    from types import SimpleNamespace
+
+    from p2p_data.camera import Intrinsics
+    from p2p_models.scene.views import view_pose
+
+    intr = Intrinsics.from_fov(160, 120, 60.0)
+    down = np.array([0.0, np.cos(np.radians(30)), -np.sin(np.radians(30))])
+    views = np.stack([view_pose((0, 0, 0), down, 0.8), view_pose((0, 0, 0), (0, 1.0, 0), 0.8)])
+    floor = _plane_depth(intr, views[0], np.array([0, 0, 1.0]), (0, 0, 0))  # seen from above
+    wall = _plane_depth(intr, views[1], np.array([0, -1.0, 0]), (0, 0.3, 0))  # seen face on
+    c = SimpleNamespace(depths=np.stack([floor, wall]), intrinsics=intr, views=views)
+    up = upward_pixels(c)
+    assert len(up[0]) > 0.9 * (floor > 0).sum() and len(up[1]) == 0
+    u, v = up[0][0]
+    assert floor[v, u] > 0
