@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import csv
 import functools
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,7 +38,7 @@ import numpy as np
 import torch
 
 from p2p_bench.methods.rollout import admissible, in_region, placement_at
-from p2p_data.config import require, to_json
+from p2p_data.config import require, to_dict, to_json
 from p2p_data.errors import UserError
 from p2p_data.generation.config import GenConfig
 from p2p_data.generation.generate import RunOptions, generate
@@ -119,7 +120,7 @@ class PolicyAttempts:
             return ws(p) and region(p)
         greedy = (ranked_distinct(model, c, ok, self.top, self.apart_px) if model is not None
                   else [])
-        up = upward_pixels(c, self.support_deg if self.support_deg is not None else 180.0)
+        up = upward_pixels(c, self.support_deg)
         out: list[tuple[Attempt, Outcome]] = []
         for _ in range(4 * n):  # a random draw may be inadmissible: a few more tries
             if len(out) == n:
@@ -162,17 +163,17 @@ def ranked_distinct(model, c: Candidates, ok, top: int, apart_px: int) -> list[P
     return kept
 
 
-def upward_pixels(c: Candidates, min_up_deg: float = SUPPORT_DEG) -> list[np.ndarray]:
+def upward_pixels(c: Candidates, min_up_deg: float | None = SUPPORT_DEG) -> list[np.ndarray]:
     """Per view, the (N, 2) pixels (u, v) whose reconstructed surface faces up, its normal
     within ``min_up_deg`` of world +z (:func:`p2p_models.pick2place.affordance.view_normals`):
-    where an object can be set down."""
+    where an object can be set down; every pixel that sees something for None."""
+    if min_up_deg is None:
+        return [np.argwhere(d > 0)[:, ::-1] for d in c.depths]
     n_xy = view_normals(torch.from_numpy(c.depths), c.intrinsics.fy).numpy()  # (V, 2, H, W)
     n_z = -np.sqrt(np.clip(1.0 - (n_xy ** 2).sum(axis=1), 0.0, 1.0))  # facing the camera
     n_view = np.stack([n_xy[:, 0], n_xy[:, 1], n_z], axis=1)
     up = np.einsum("vj,vjhw->vhw", c.views[:, 2, :3], n_view)  # world z of the normal
     ok = (up >= np.cos(np.radians(min_up_deg))) & (np.abs(n_xy).sum(axis=1) > 0)
-    if min_up_deg >= 180.0:  # any pixel that sees something
-        ok = c.depths > 0
     return [np.argwhere(o)[:, ::-1] for o in ok]
 
 
@@ -224,6 +225,11 @@ class TrialsConfig:
                 f"train-shell makes one)")
 
 
+def _data_settings(cfg: dict[str, Any]) -> dict[str, Any]:
+    """A trials config less what does not change its rounds (the collection's processes)."""
+    return {k: v for k, v in cfg.items() if k != "workers"}
+
+
 def round_dir(out: Path, r: int) -> Path:
     return out / f"round-{r}"
 
@@ -255,10 +261,10 @@ def _collect(cfg: TrialsConfig, r: int, policy: PolicyAttempts, out: Path,
     return store
 
 
-def _train(cfg: TrialsConfig, r: int, stores: list[Path], progress: bool) -> Path:
+def _train(cfg: TrialsConfig, r: int, stores: list[Path], out: Path, progress: bool) -> Path:
     from p2p_bench.methods.pick2place import TrainRunConfig, train_pick2place
 
-    ckpt = round_dir(Path(stores[-1]).parent.parent, r) / "pick2place.pt"
+    ckpt = round_dir(out, r) / "pick2place.pt"
     if ckpt.exists():
         return ckpt
     run = TrainRunConfig(task=cfg.task, data=tuple(str(s) for s in stores), seed=cfg.seed,
@@ -275,7 +281,8 @@ def run_trials(cfg: TrialsConfig, out: Path, progress: bool = True) -> list[dict
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     saved = out / "trials.json"
-    if saved.exists() and saved.read_text() != to_json(cfg):
+    if saved.exists() and _data_settings(json.loads(saved.read_text())) != \
+            _data_settings(to_dict(cfg)):
         raise UserError(f"{out} holds rounds of another trials config; choose another --out")
     saved.write_text(to_json(cfg))
     rows, stores, ckpt, total = [], [], "", 0
@@ -285,7 +292,7 @@ def run_trials(cfg: TrialsConfig, out: Path, progress: bool = True) -> list[dict
         stores.append(_collect(cfg, r, policy, out, progress))
         counts = store_counts(stores[-1])
         total += counts["successes"]
-        ckpt = str(_train(cfg, r, stores, progress))
+        ckpt = str(_train(cfg, r, stores, out, progress))
         rows.append({"round": r, **{k: counts[k] for k in ("scenes", "attempts", "successes",
                                                            "strict_successes")},
                      "positive_rate": round(counts["successes"] / max(1, counts["attempts"]),

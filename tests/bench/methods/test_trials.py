@@ -2,6 +2,7 @@
 datasets whose provenance they record, and rounds that retrain on them."""
 
 import csv
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -106,6 +107,8 @@ def test_two_rounds_collect_then_train_on_every_store(tmp_path, capsys):
         assert store_counts(tmp_path / "t" / f"round-{r}" / "store")["scenes"] == 1
     again = run_trials(cfg, tmp_path / "t", progress=False)  # resumes: nothing new
     assert again == rows
+    more = run_trials(replace(cfg, workers=2), tmp_path / "t", progress=False)
+    assert more == rows  # processes change no data: the rounds are kept
     with pytest.raises(UserError, match="another trials config"):
         run_trials(TrialsConfig(rounds=3, scenes=1, attempts=2), tmp_path / "t")
 
