@@ -226,8 +226,9 @@ class TrialsConfig:
 
 
 def _data_settings(cfg: dict[str, Any]) -> dict[str, Any]:
-    """A trials config less what does not change its rounds (the collection's processes)."""
-    return {k: v for k, v in cfg.items() if k != "workers"}
+    """A trials config less what does not change its rounds: the collection's processes and
+    how many rounds (a rerun with more extends the run)."""
+    return {k: v for k, v in cfg.items() if k not in ("workers", "rounds")}
 
 
 def round_dir(out: Path, r: int) -> Path:
@@ -281,9 +282,13 @@ def run_trials(cfg: TrialsConfig, out: Path, progress: bool = True) -> list[dict
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     saved = out / "trials.json"
-    if saved.exists() and _data_settings(json.loads(saved.read_text())) != \
-            _data_settings(to_dict(cfg)):
+    before = json.loads(saved.read_text()) if saved.exists() else None
+    if before is not None and _data_settings(before) != _data_settings(to_dict(cfg)):
         raise UserError(f"{out} holds rounds of another trials config; choose another --out")
+    if before is not None and cfg.rounds < before["rounds"]:
+        raise UserError(f"{out} holds {before['rounds']} rounds; --rounds "
+                        f"{cfg.rounds} would drop some: pass --rounds {before['rounds']} "
+                        f"or more")
     saved.write_text(to_json(cfg))
     rows, stores, ckpt, total = [], [], "", 0
     for r in range(cfg.rounds):

@@ -109,6 +109,11 @@ def test_two_rounds_collect_then_train_on_every_store(tmp_path, capsys):
     assert again == rows
     more = run_trials(replace(cfg, workers=2), tmp_path / "t", progress=False)
     assert more == rows  # processes change no data: the rounds are kept
+    with pytest.raises(UserError, match="holds 2 rounds"):
+        run_trials(replace(cfg, rounds=1), tmp_path / "t", progress=False)
+    longer = run_trials(replace(cfg, rounds=3), tmp_path / "t", progress=False)
+    assert longer[:2] == rows and longer[2]["round"] == 2  # more rounds extend the run
+    assert longer[2]["total_successes"] == rows[1]["total_successes"] + longer[2]["successes"]
     with pytest.raises(UserError, match="another trials config"):
         run_trials(TrialsConfig(rounds=3, scenes=1, attempts=2), tmp_path / "t")
 
