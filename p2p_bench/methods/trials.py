@@ -20,7 +20,9 @@ As the paper, without demonstrations: a round
    the next round's policy.
 
 ``rounds.csv`` in the output folder has one row per round: attempts, successes (the paper's
-criterion) and strict successes, the positive rate, the total so far, the checkpoint. The
+criterion) and strict successes, the positive rate, the model's own (greedy) attempts and
+their successes, ``first_choice`` (scenes whose first greedy attempt succeeded: the model's
+choice as evaluation makes it, on training scenes), the total so far, the checkpoint. The
 last round's checkpoint is the final model; the stores are the data the baselines learn
 from too. A rerun resumes: a round whose store is complete and checkpoint written is kept.
 """
@@ -30,7 +32,7 @@ from __future__ import annotations
 import csv
 import functools
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -60,9 +62,13 @@ from p2p_models.plateau import PlateauConfig
 SUPPORT_DEG = 30.0
 """An exploratory placement's pixel sees a surface facing up within this angle: a support
 (the board, the top of a clutter object), not a wall the object would float against."""
+CHOSEN = "chosen"
+"""An attempt's outcome detail: ``explore`` (a random candidate) or ``greedy`` (the model's
+next ranked placement)."""
 ROUNDS_CSV = "rounds.csv"
 ROUND_COLUMNS = ("round", "scenes", "attempts", "successes", "strict_successes",
-                 "positive_rate", "total_successes", "policy", "checkpoint")
+                 "positive_rate", "greedy_attempts", "greedy_successes", "first_choice",
+                 "total_successes", "policy", "checkpoint")
 
 
 def round_seed(seed: int, r: int) -> int:
@@ -134,7 +140,9 @@ class PolicyAttempts:
             if not ok(p):  # seated, it slid out
                 continue
             attempt = Attempt(p.T_pick, p.a_insert, p.T_place)
-            out.append((attempt, run_attempt(scene, attempt)))
+            o = run_attempt(scene, attempt)
+            out.append((attempt, replace(o, details={**o.details, CHOSEN: (
+                "explore" if explore else "greedy")})))
         return out
 
 
@@ -235,20 +243,37 @@ def round_dir(out: Path, r: int) -> Path:
     return out / f"round-{r}"
 
 
-def store_counts(store_path: Path) -> dict[str, int]:
+def store_counts(store_path: Path) -> dict[str, int | None]:
     """Scenes, attempts, successes and strict successes stored in a trials store (strict:
-    each attempt's recorded ``strict_success``, :mod:`p2p_data.tasks.shelf_scene`)."""
+    each attempt's recorded ``strict_success``, :mod:`p2p_data.tasks.shelf_scene`); of the
+    attempts the model chose (:data:`CHOSEN` ``greedy``), how many and how many succeeded,
+    and ``first_choice``: the scenes whose first greedy attempt (the model's own choice, as
+    in evaluation) succeeded, out of ``greedy_scenes``. Those three are None for a store
+    whose attempts do not record what chose them (written before they did)."""
     store = open_store(store_path, mode="r")
-    counts = {"scenes": 0, "attempts": 0, "successes": 0, "strict_successes": 0}
+    counts: dict[str, int | None] = dict.fromkeys(
+        ("scenes", "attempts", "successes", "strict_successes", "greedy_attempts",
+         "greedy_successes", "first_choice", "greedy_scenes"), 0)
+    recorded = True
     for i, entry in sorted(committed_episodes(store).items()):
         a = read_arrays(store, i, ["attempts/reward", "attempts/reason"])
         used = a["attempts/reason"] >= 0
-        details = entry["meta"]["attempts"]
+        details = [d.get("details") or {} for d in entry["meta"]["attempts"]]
         counts["scenes"] += 1
         counts["attempts"] += int(used.sum())
         counts["successes"] += int((a["attempts/reward"][used] == 1).sum())
-        counts["strict_successes"] += sum(
-            1 for d in details if (d.get("details") or {}).get("strict_success"))
+        counts["strict_successes"] += sum(1 for d in details if d.get("strict_success"))
+        recorded &= all(CHOSEN in d for d in details)
+        rewards = a["attempts/reward"][used]
+        greedy = [int(r) == 1 for d, r in zip(details, rewards, strict=True)
+                  if d.get(CHOSEN) == "greedy"]
+        counts["greedy_attempts"] += len(greedy)
+        counts["greedy_successes"] += sum(greedy)
+        counts["greedy_scenes"] += int(bool(greedy))
+        counts["first_choice"] += int(bool(greedy) and greedy[0])
+    if not recorded:
+        counts.update(dict.fromkeys(("greedy_attempts", "greedy_successes", "first_choice",
+                                     "greedy_scenes")))
     return counts
 
 
@@ -298,13 +323,23 @@ def run_trials(cfg: TrialsConfig, out: Path, progress: bool = True) -> list[dict
         counts = store_counts(stores[-1])
         total += counts["successes"]
         ckpt = str(_train(cfg, r, stores, out, progress))
-        rows.append({"round": r, **{k: counts[k] for k in ("scenes", "attempts", "successes",
-                                                           "strict_successes")},
-                     "positive_rate": round(counts["successes"] / max(1, counts["attempts"]),
-                                            4),
-                     "total_successes": total, "policy": policy.name, "checkpoint": ckpt})
+        rows.append(_row(r, counts, total, policy.name, ckpt))
         _write_rows(out / ROUNDS_CSV, rows)
     return rows
+
+
+def _row(r: int, counts: dict[str, int | None], total: int, policy: str, ckpt: str
+         ) -> dict[str, Any]:
+    """One line of ``rounds.csv``; ``first_choice`` as "k/n" scenes, blank where the store
+    did not record what chose its attempts."""
+    first = ("" if counts["first_choice"] is None
+             else f"{counts['first_choice']}/{counts['greedy_scenes']}")
+    return {"round": r, **{k: counts[k] for k in ("scenes", "attempts", "successes",
+                                                   "strict_successes", "greedy_attempts",
+                                                   "greedy_successes")},
+            "positive_rate": round(counts["successes"] / max(1, counts["attempts"]), 4),
+            "first_choice": first, "total_successes": total, "policy": policy,
+            "checkpoint": ckpt}
 
 
 def _write_rows(path: Path, rows: list[dict[str, Any]]) -> None:

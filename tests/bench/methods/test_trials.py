@@ -9,8 +9,11 @@ import pytest
 
 from p2p_bench.methods.rollout import admissible, random_placement
 from p2p_bench.methods.trials import (
+    CHOSEN,
+    ROUND_COLUMNS,
     PolicyAttempts,
     TrialsConfig,
+    _row,
     in_region,
     ranked_distinct,
     region_placement,
@@ -89,6 +92,9 @@ def test_a_policy_store_records_its_source_and_counts_its_successes(tmp_path):
     counts = store_counts(out)
     assert counts["attempts"] == 3 and counts["successes"] == int(a["attempts/reward"].sum())
     assert counts["strict_successes"] <= counts["successes"]
+    assert all(d["details"][CHOSEN] == "explore" for d in details)  # no model: random
+    assert (counts["greedy_attempts"], counts["greedy_scenes"], counts["first_choice"]) == \
+        (0, 0, 0)
     with pytest.raises(UserError, match="holds attempts by pick2place untrained"):
         generate(cfg, RunOptions(out, resume=True, progress=False))  # the explorer
 
@@ -100,6 +106,10 @@ def test_two_rounds_collect_then_train_on_every_store(tmp_path, capsys):
     assert rows[0]["policy"].startswith("pick2place untrained")
     assert rows[1]["policy"].startswith("pick2place ") and "epsilon 0.3" in rows[1]["policy"]
     assert rows[1]["total_successes"] == rows[0]["successes"] + rows[1]["successes"]
+    assert rows[0]["greedy_attempts"] == 0 and rows[0]["first_choice"] == "0/0"
+    first, scenes = map(int, rows[1]["first_choice"].split("/"))
+    assert first <= scenes <= 1 and scenes == int(rows[1]["greedy_attempts"] > 0)
+    assert rows[1]["greedy_successes"] <= min(rows[1]["greedy_attempts"], rows[1]["successes"])
     written = list(csv.DictReader(open(tmp_path / "t" / "rounds.csv")))
     assert [int(r["attempts"]) for r in written] == [r["attempts"] for r in rows]
     for r in range(2):
@@ -116,6 +126,17 @@ def test_two_rounds_collect_then_train_on_every_store(tmp_path, capsys):
     assert longer[2]["total_successes"] == rows[1]["total_successes"] + longer[2]["successes"]
     with pytest.raises(UserError, match="another trials config"):
         run_trials(TrialsConfig(rounds=3, scenes=1, attempts=2), tmp_path / "t")
+
+
+def test_a_round_row_leaves_blank_what_its_store_did_not_record():
+    counts = {"scenes": 2, "attempts": 10, "successes": 3, "strict_successes": 2,
+              "greedy_attempts": None, "greedy_successes": None, "first_choice": None,
+              "greedy_scenes": None}
+    row = _row(1, counts, 5, "p", "c")
+    assert row["first_choice"] == "" and row["greedy_attempts"] is None
+    assert row["positive_rate"] == 0.3 and set(row) == set(ROUND_COLUMNS)
+    counts.update(greedy_attempts=6, greedy_successes=2, first_choice=1, greedy_scenes=2)
+    assert _row(1, counts, 5, "p", "c")["first_choice"] == "1/2"
 
 
 def _plane_depth(intr, T_world_V, normal, point):
