@@ -52,6 +52,9 @@ class TrainRequest:
     shell_checkpoint: str = ""
     """Pick2Place: train on the learned shell of this UNet (``p2p-bench train-shell``), the
     one it decides on, not the true mesh's (empty)."""
+    label_cache: str = ""
+    """Pick2Place: a folder keeping each store's labelled samples
+    (:mod:`p2p_bench.methods.label_cache`); empty: none."""
     tensorboard: str = ""
     """A folder to write the loss curve to as TensorBoard scalars (empty: none); the CSV
     beside the checkpoint is always written."""

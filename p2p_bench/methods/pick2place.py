@@ -35,6 +35,7 @@ import numpy as np
 from tqdm import tqdm
 
 from p2p_bench.methods.base import Method, TrainRequest, need_checkpoint
+from p2p_bench.methods.label_cache import cached
 from p2p_bench.methods.rollout import Decider, model_decider, rollout
 from p2p_bench.methods.trainer import (
     StepBar,
@@ -128,6 +129,10 @@ class TrainRunConfig:
     shell_checkpoint: str = ""
     """The UNet (``p2p-bench train-shell``) whose learned shell the training candidates are
     built on, as at evaluation (:attr:`Pick2Place.shell`); empty: the true mesh's shell."""
+    label_cache: str = ""
+    """A folder keeping each store's labelled samples (:mod:`p2p_bench.methods.label_cache`),
+    so a later training on the same stores and settings skips their labelling; empty:
+    none."""
 
     def __post_init__(self) -> None:
         require(self.task in TASKS, f"task must be one of {', '.join(TASKS)}, got "
@@ -253,12 +258,25 @@ def _online(model: AffordanceModel, buffer: list[MapSample], cfg: TrainRunConfig
     return stats
 
 
+def _label_settings(cfg: TrainRunConfig) -> dict[str, Any]:
+    """What a store's labels depend on besides the store (:func:`label_key`): the shell by
+    its UNet's digest, not where the file lies."""
+    mine = to_dict(cfg)
+    return {**{k: mine[k] for k in ("task", "episodes", "seed", "max_labels", "max_error_deg",
+                                    "occupied")},
+            "candidates": _without_shell(to_dict(cfg.candidates())),
+            "shell": cfg.candidates().shell,
+            "shell_sha256": file_sha256(cfg.shell_checkpoint) if cfg.shell_checkpoint else ""}
+
+
 def _collect(data: TrainingData, cfg: TrainRunConfig, progress: bool
              ) -> tuple[list[list[MapSample]], dict[str, int]]:
     episodes: list[list[MapSample]] = []
     counts = {"episodes": 0, "failed_demos": 0, "unlabelled": 0}
     for store in data.stores:
-        got = collect_stored(store, cfg, progress)
+        got = (cached(cfg.label_cache, store, _label_settings(cfg),
+                      lambda st=store: collect_stored(st, cfg, progress))
+               if cfg.label_cache else collect_stored(store, cfg, progress))
         episodes += got.by_episode
         for k in counts:
             counts[k] += getattr(got, k)
@@ -518,7 +536,8 @@ class Pick2Place(Method):
                              online_episodes=req.online_episodes,
                              online_setting=req.online_setting, epsilon=req.epsilon,
                              updates_per_episode=req.updates_per_episode, init=req.init,
-                             refit_of=req.refit_of, shell_checkpoint=req.shell_checkpoint)
+                             refit_of=req.refit_of, shell_checkpoint=req.shell_checkpoint,
+                             label_cache=req.label_cache)
         with process_group() as world:
             metrics = train_pick2place(cfg, out, progress)
         return {**metrics, "is_main": world.is_main}

@@ -40,7 +40,7 @@ import numpy as np
 import torch
 
 from p2p_bench.methods.rollout import admissible, in_region, placement_at
-from p2p_data.config import require, to_dict, to_json
+from p2p_data.config import require, to_dict
 from p2p_data.errors import UserError
 from p2p_data.generation.config import GenConfig
 from p2p_data.generation.generate import RunOptions, generate
@@ -62,6 +62,8 @@ from p2p_models.plateau import PlateauConfig
 SUPPORT_DEG = 30.0
 """An exploratory placement's pixel sees a surface facing up within this angle: a support
 (the board, the top of a clutter object), not a wall the object would float against."""
+LABELS = "labels"
+"""The run's label cache (:mod:`p2p_bench.methods.label_cache`), not committed."""
 CHOSEN = "chosen"
 """An attempt's outcome detail: ``explore`` (a random candidate) or ``greedy`` (the model's
 next ranked placement)."""
@@ -234,13 +236,29 @@ class TrialsConfig:
 
 
 def _data_settings(cfg: dict[str, Any]) -> dict[str, Any]:
-    """A trials config less what does not change its rounds: the collection's processes and
-    how many rounds (a rerun with more extends the run)."""
-    return {k: v for k, v in cfg.items() if k not in ("workers", "rounds")}
+    """A saved trials config less what does not change its rounds: the collection's
+    processes, how many rounds (a rerun with more extends the run) and where the learned
+    shell's UNet lies (its SHA-256 counts, :func:`_saved`)."""
+    out = {k: v for k, v in cfg.items() if k not in ("workers", "rounds", "shell_checkpoint")}
+    if "shell_sha256" not in out:  # saved before the digest was
+        path = cfg.get("shell_checkpoint", "")
+        out["shell_sha256"] = file_sha256(path) if path and Path(path).is_file() else path
+    return out
+
+
+def _saved(cfg: TrialsConfig) -> dict[str, Any]:
+    """What ``trials.json`` holds: the config and its UNet's SHA-256 (empty: true shell)."""
+    sha = file_sha256(cfg.shell_checkpoint) if cfg.shell_checkpoint else ""
+    return {**to_dict(cfg), "shell_sha256": sha}
 
 
 def round_dir(out: Path, r: int) -> Path:
     return out / f"round-{r}"
+
+
+def round_stores(out: Path, rounds: int) -> tuple[Path, ...]:
+    """The episode stores of a run's first ``rounds`` rounds (what every method trains on)."""
+    return tuple(round_dir(Path(out), r) / "store" for r in range(rounds))
 
 
 def store_counts(store_path: Path) -> dict[str, int | None]:
@@ -287,19 +305,27 @@ def _collect(cfg: TrialsConfig, r: int, policy: PolicyAttempts, out: Path,
     return store
 
 
-def _train(cfg: TrialsConfig, r: int, stores: list[Path], out: Path, progress: bool) -> Path:
+def _train(cfg: TrialsConfig, r: int, stores: list[Path], out: Path, progress: bool
+           ) -> tuple[str, str]:
+    """Round ``r``'s checkpoint, trained on ``stores`` unless it exists, and "" ; or "" and
+    why not where the stores hold no labelled attempt (every attempt failed before one was
+    made, e.g. a shell with no feasible grasp): the next round explores at random again."""
     from p2p_bench.methods.pick2place import TrainRunConfig, train_pick2place
 
     ckpt = round_dir(out, r) / "pick2place.pt"
     if ckpt.exists():
-        return ckpt
+        return str(ckpt), ""
     run = TrainRunConfig(task=cfg.task, data=tuple(str(s) for s in stores), seed=cfg.seed,
-                         plateau=cfg.plateau, shell_checkpoint=cfg.shell_checkpoint)
+                         plateau=cfg.plateau, shell_checkpoint=cfg.shell_checkpoint,
+                         label_cache=str(out / LABELS))
     part = ckpt.with_suffix(".part.pt")
-    train_pick2place(run, part, progress)
+    try:
+        train_pick2place(run, part, progress)
+    except UserError as exc:
+        return "", f"not trained: {exc}"
     for p in part.parent.glob(part.stem + "*"):  # the checkpoint and its loss log
         p.rename(p.with_name(p.name.replace(".part", "")))
-    return ckpt
+    return str(ckpt), ""
 
 
 def run_trials(cfg: TrialsConfig, out: Path, progress: bool = True) -> list[dict[str, Any]]:
@@ -307,14 +333,15 @@ def run_trials(cfg: TrialsConfig, out: Path, progress: bool = True) -> list[dict
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     saved = out / "trials.json"
-    before = json.loads(saved.read_text()) if saved.exists() else None
-    if before is not None and _data_settings(before) != _data_settings(to_dict(cfg)):
-        raise UserError(f"{out} holds rounds of another trials config; choose another --out")
+    before, now = (json.loads(saved.read_text()) if saved.exists() else None), _saved(cfg)
+    if before is not None and _data_settings(before) != _data_settings(now):
+        raise UserError(f"{out} holds rounds of another trials config (or shell UNet); "
+                        f"choose another --out")
     if before is not None and cfg.rounds < before["rounds"]:
         raise UserError(f"{out} holds {before['rounds']} rounds; --rounds "
                         f"{cfg.rounds} would drop some: pass --rounds {before['rounds']} "
                         f"or more")
-    saved.write_text(to_json(cfg))
+    saved.write_text(json.dumps(now, indent=2, sort_keys=True) + "\n")
     rows, stores, ckpt, total = [], [], "", 0
     for r in range(cfg.rounds):
         policy = PolicyAttempts(cfg.task, ckpt, cfg.shell_checkpoint,
@@ -322,8 +349,8 @@ def run_trials(cfg: TrialsConfig, out: Path, progress: bool = True) -> list[dict
         stores.append(_collect(cfg, r, policy, out, progress))
         counts = store_counts(stores[-1])
         total += counts["successes"]
-        ckpt = str(_train(cfg, r, stores, out, progress))
-        rows.append(_row(r, counts, total, policy.name, ckpt))
+        ckpt, why = _train(cfg, r, stores, out, progress)
+        rows.append(_row(r, counts, total, policy.name, ckpt or why))
         _write_rows(out / ROUNDS_CSV, rows)
     return rows
 

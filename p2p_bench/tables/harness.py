@@ -10,7 +10,10 @@ ball constraint on). Each evaluation writes one CSV of per-episode rows
 The runs folder (``--runs``)::
 
     run.json                                the profile; a run with another profile refuses
-    data/<task>-<setting>-train/            episode stores (p2p-gen's format), made or reused
+    data/<task>-<setting>-train/            a demos task's episode store (p2p-gen's format)
+    trials/<table>/                         a trial-and-error task's rounds (p2p-bench
+                                            trials' folder: round-R/store, round-R/
+                                            pick2place.pt, rounds.csv), every method's data
     checkpoints/<table>/<cell>.pt           one per training cell
     checkpoints/shell_unet.pt               the learned shell's UNet (train-shell), which
                                             Pick2Place's evaluations decide on (block
@@ -46,6 +49,7 @@ from pathlib import Path
 
 from p2p_bench.methods import get_method
 from p2p_bench.methods.evaluation import EvalConfig, evaluate
+from p2p_bench.methods.trials import LABELS, round_stores, run_trials
 from p2p_bench.micro.shell import run_train_shell
 from p2p_bench.tables.paper import COLUMNS, LADDER, METHOD_ORDER, PAPER_TABLES
 from p2p_bench.tables.profiles import Profile
@@ -190,28 +194,40 @@ def claim_runs(runs: Path, profile: Profile, objects: TestObjects = TestObjects(
     meta.write_text(json.dumps(want, indent=2) + "\n")
 
 
-def train_store(runs: Path, table: str, profile: Profile, progress: bool,
-                scheduler: str | None = None) -> Path:
-    """Make (or reuse) the table's training store (:mod:`p2p_bench.tables.profiles`), on
-    the Dask cluster at ``scheduler`` when given."""
-    if get_task(table).learns_from_demos:  # one demonstration per episode
-        cfg = GenConfig(task=table, n=max(profile.demos), split="train")
-    else:  # trial and error: the explorer's attempts
-        cfg = GenConfig(task=table, n=profile.shelf_episodes, split="train",
-                        attempts=profile.shelf_attempts)
-    out = runs / "data" / f"{cfg.task}-{cfg.setting}-train"
-    generate(cfg, RunOptions(out, workers=default_workers(), resume=True, progress=progress,
+def trials_path(runs: Path, table: str) -> Path:
+    """Where a trial-and-error table's rounds are kept (:mod:`p2p_bench.methods.trials`)."""
+    return runs / "trials" / table
+
+
+def train_stores(runs: Path, table: str, profile: Profile, progress: bool,
+                 scheduler: str | None = None) -> tuple[Path, ...]:
+    """Make (or reuse) the table's training stores (:mod:`p2p_bench.tables.profiles`): a
+    demos task's one store (on the Dask cluster at ``scheduler`` when given), or the stores
+    of a trial-and-error task's rounds, run here on the runs folder's learned shell (which
+    must exist: :func:`train_shell`)."""
+    if not get_task(table).learns_from_demos:
+        cfg = profile.trials_config(table, shell_path(runs, table))
+        run_trials(cfg, trials_path(runs, table), progress)
+        return round_stores(trials_path(runs, table), cfg.rounds)
+    gen = GenConfig(task=table, n=max(profile.demos), split="train")
+    out = runs / "data" / f"{gen.task}-{gen.setting}-train"
+    generate(gen, RunOptions(out, workers=default_workers(), resume=True, progress=progress,
                              scheduler=scheduler))
-    return out
+    return (out,)
 
 
-def train_cell(cell: TrainCell, store: Path, profile: Profile, out: Path,
-               progress: bool) -> None:
-    """Train one cell's checkpoint into ``out`` (written aside, then renamed)."""
+def train_cell(cell: TrainCell, stores: tuple[Path, ...], profile: Profile, out: Path,
+               progress: bool, runs: Path | None = None) -> None:
+    """Train one cell's checkpoint into ``out`` (written aside, then renamed) on ``stores``;
+    ``runs``: the runs folder, whose learned shell UNet and trial-and-error labels
+    Pick2Place trains on where it learned by trial and error."""
     part = out.with_suffix(".part")
     part.parent.mkdir(parents=True, exist_ok=True)
+    shell = str(shell_path(runs, cell.table)) if runs else ""
+    labels = str(trials_path(runs, cell.table) / LABELS) if runs else ""
     get_method(cell.trained_as).train(profile.train_request(
-        cell.trained_as, cell.table, str(store), cell.n_demos, cell.seed), part, progress)
+        cell.trained_as, cell.table, tuple(map(str, stores)), cell.n_demos, cell.seed,
+        shell, labels), part, progress)
     os.replace(part, out)
 
 
@@ -274,12 +290,12 @@ def _hms(s: float) -> str:
     return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
 
 
-def _train_or_skip(cell: TrainCell, store: Path, profile: Profile, runs: Path,
+def _train_or_skip(cell: TrainCell, stores: tuple[Path, ...], profile: Profile, runs: Path,
                    progress: bool) -> bool:
     """Train the cell's checkpoint; on a one-line training failure record it for every
     setting of the cell and return False."""
     try:
-        train_cell(cell, store, profile, checkpoint_path(runs, cell), progress)
+        train_cell(cell, stores, profile, checkpoint_path(runs, cell), progress, runs)
     except UserError as exc:
         for s in _settings(cell.table):
             write_skip(runs, cell.table, cell.method, cell.column(s), f"training failed: {exc}")
@@ -296,14 +312,14 @@ def _evaluate_setting(cell: TrainCell, setting: str, profile: Profile, runs: Pat
     skip_path(runs, cell.table, cell.method, cell.column(setting)).unlink(missing_ok=True)
 
 
-def run_cell(cell: TrainCell, store: Path, profile: Profile, runs: Path,
+def run_cell(cell: TrainCell, stores: tuple[Path, ...], profile: Profile, runs: Path,
              objects: TestObjects = TestObjects(), progress: bool = False) -> dict[str, int]:
     """One training cell whole: train its checkpoint unless it exists, then evaluate every
     setting without rows (the same files as a local run); counts of evaluations run, kept
     and skipped. What a cluster worker runs (:func:`run_table` with ``scheduler``)."""
     counts = {"run": 0, "cached": 0, "skipped": 0, "left": 0}
     settings = _settings(cell.table)
-    if not checkpoint_path(runs, cell).exists() and not _train_or_skip(cell, store, profile,
+    if not checkpoint_path(runs, cell).exists() and not _train_or_skip(cell, stores, profile,
                                                                        runs, progress):
         counts["skipped"] += len(settings)
         return counts
@@ -316,19 +332,20 @@ def run_cell(cell: TrainCell, store: Path, profile: Profile, runs: Path,
     return counts
 
 
-def run_cells(cells: list[TrainCell], store: Path, profile: Profile, runs: Path,
+def run_cells(cells: list[TrainCell], stores: tuple[Path, ...], profile: Profile, runs: Path,
               objects: TestObjects = TestObjects(), progress: bool = False
               ) -> dict[str, int]:
     """:func:`run_cell` for each of ``cells`` in turn (cells sharing one checkpoint: the
     first trains it), their counts summed."""
     counts = {"run": 0, "cached": 0, "skipped": 0, "left": 0}
     for cell in cells:
-        for key, n in run_cell(cell, store, profile, runs, objects, progress).items():
+        for key, n in run_cell(cell, stores, profile, runs, objects, progress).items():
             counts[key] += n
     return counts
 
 
-def _on_cluster(scheduler: str, todo: list[TrainCell], store: Path, profile: Profile,
+def _on_cluster(scheduler: str, todo: list[TrainCell], stores: tuple[Path, ...],
+                profile: Profile,
                 runs: Path, objects: TestObjects, say: Callable[[str], None],
                 counts: dict[str, int]) -> dict[str, int]:
     """The cells of ``todo`` as tasks on the cluster's workers, one per checkpoint (an
@@ -341,7 +358,7 @@ def _on_cluster(scheduler: str, todo: list[TrainCell], store: Path, profile: Pro
         groups.setdefault(checkpoint_path(runs, c), []).append(c)
     start = time.perf_counter()
     with dask_client(scheduler) as client:
-        futures = {client.submit(run_cells, cells, store, profile, runs, objects, pure=False,
+        futures = {client.submit(run_cells, cells, stores, profile, runs, objects, pure=False,
                                  key=f"p2p-cell-{cells[0].table}-{cells[0].name}-{id(todo)}"):
                    cells for cells in groups.values()}
         for k, future in enumerate(as_completed(futures), 1):
@@ -432,16 +449,16 @@ def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...]
         counts[key] += n
     if not todo:
         return counts
-    store = train_store(runs, table, profile, progress, scheduler)
-    if needs_shell(todo):
+    if needs_shell(todo) or not get_task(table).learns_from_demos:  # the rounds use it
         train_shell(runs, table, profile, progress, say)
+    stores = train_stores(runs, table, profile, progress, scheduler)
     if scheduler:
-        return _on_cluster(scheduler, todo, store, profile, runs.absolute(), objects, say,
-                           counts)
-    return _locally(todo, store, profile, runs, objects, hours, progress, say, counts)
+        return _on_cluster(scheduler, todo, tuple(s.absolute() for s in stores), profile,
+                           runs.absolute(), objects, say, counts)
+    return _locally(todo, stores, profile, runs, objects, hours, progress, say, counts)
 
 
-def _locally(todo: list[TrainCell], store: Path, profile: Profile, runs: Path,
+def _locally(todo: list[TrainCell], stores: tuple[Path, ...], profile: Profile, runs: Path,
              objects: TestObjects, hours: float | None, progress: bool,
              say: Callable[[str], None], counts: dict[str, int]) -> dict[str, int]:
     """Every stage of ``todo`` here, one at a time, none started after ``hours``."""
@@ -460,7 +477,7 @@ def _locally(todo: list[TrainCell], store: Path, profile: Profile, runs: Path,
                 counts["left"] += sum(not o.exists() for o in outs)
                 continue
             bar.stage(f"train {cell.name} on {table}")
-            if not _train_or_skip(cell, store, profile, runs, progress):
+            if not _train_or_skip(cell, stores, profile, runs, progress):
                 counts["skipped"] += len(settings)
                 continue
             bar.worked += 1

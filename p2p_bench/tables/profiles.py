@@ -14,23 +14,31 @@ Three profiles (:data:`PROFILES`):
   evaluation size (100 test episodes per setting) and longer training; a GPU recommended.
 
 Block-insertion demonstrations come from one train-split ID store of ``max(demos)``
-episodes; a cell with N demos trains on its first N. The shelf's stored attempts come from a
-train-split store of ``shelf_episodes`` scenes with ``shelf_attempts`` explorer attempts
-each (sparse reward); Pick2Place also does ``shelf_online`` episodes of epsilon-greedy trial
-and error. Every method's test episodes are the first ``test_episodes`` of the test split
-(seeds never shared with training). Pick2Place decides on the learned shell of one UNet
-per runs folder, trained on ``shell_objects`` synthetic shapes (never the task's objects).
+episodes; a cell with N demos trains on its first N. The shelf learns by trial and error in
+``shelf_rounds`` rounds (:mod:`p2p_bench.methods.trials`): each round ``shelf_episodes`` new
+training scenes with ``shelf_attempts`` of Pick2Place's own epsilon-greedy attempts each
+(sparse reward; round 0 random candidates), then Pick2Place retrained on every round's
+store (at most ``shelf_round_steps`` steps); every shelf method's cell then trains on all the
+rounds' stores (Pick2Place to its held-out plateau, at most ``pick2place_steps``). Every
+method's test episodes are the first ``test_episodes`` of the test split (seeds never shared
+with training). Pick2Place decides on the learned shell of one UNet per runs folder and
+object-view framing, trained on ``shell_objects`` synthetic shapes (never the task's
+objects); the shelf's rounds and its cell train on that shell too.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 from p2p_bench.methods import TrainRequest, get_method
+from p2p_bench.methods.trials import TrialsConfig
 from p2p_data.config import require
+from p2p_data.generation.generate import default_workers
 from p2p_data.tasks import get_task
 from p2p_models.object.shell_data import for_framing
 from p2p_models.object.shell_net import ShellTrainConfig
+from p2p_models.plateau import PlateauConfig
 
 
 @dataclass(frozen=True)
@@ -46,10 +54,10 @@ class Profile:
     gt_state_steps: int = 4000
     transporter_steps: int = 2000
     transporter_augment: bool = True
-    shelf_episodes: int = 20
-    shelf_attempts: int = 8
-    shelf_online: int = 40
-    shelf_updates: int = 10
+    shelf_rounds: int = 4
+    shelf_episodes: int = 32
+    shelf_attempts: int = 16
+    shelf_round_steps: int = 600
     epsilon: float = 0.3
     shell_objects: int = 200
     """The learned shell's UNet (``p2p-bench train-shell``, one per runs folder, which
@@ -65,10 +73,9 @@ class Profile:
         require(bool(self.seeds) and all(s >= 0 for s in self.seeds),
                 f"seeds must be >= 0, got {self.seeds}")
         require(min(self.pick2place_steps, self.pick2place_batch, self.gt_state_steps,
-                    self.transporter_steps, self.shelf_episodes, self.shelf_attempts) >= 1,
-                "steps, batch, shelf episodes and attempts must be >= 1")
-        require(self.shelf_online >= 0 and self.shelf_updates >= 0,
-                "shelf_online and shelf_updates must be >= 0")
+                    self.transporter_steps, self.shelf_rounds, self.shelf_episodes,
+                    self.shelf_attempts, self.shelf_round_steps) >= 1,
+                "steps, batch, shelf rounds, episodes and attempts must be >= 1")
         require(0.0 <= self.epsilon <= 1.0, f"epsilon must be in [0, 1], got {self.epsilon}")
 
     def shell_config(self, fill: float | None = None) -> ShellTrainConfig:
@@ -79,30 +86,39 @@ class Profile:
         return replace(d, steps=self.shell_steps, data=for_framing(replace(
             d.data, objects=self.shell_objects, views=self.shell_views), fill))
 
-    def train_request(self, method: str, task: str, store: str, n_demos: int, seed: int
-                      ) -> TrainRequest:
+    def trials_config(self, task: str, shell: Path) -> TrialsConfig:
+        """The trial-and-error rounds of a task of sparse reward (module docstring), on the
+        learned shell of the UNet at ``shell``."""
+        return TrialsConfig(task=task, rounds=self.shelf_rounds, scenes=self.shelf_episodes,
+                            attempts=self.shelf_attempts, epsilon=self.epsilon,
+                            shell_checkpoint=str(shell), workers=default_workers(),
+                            plateau=PlateauConfig(max_steps=self.shelf_round_steps))
+
+    def train_request(self, method: str, task: str, stores: tuple[str, ...], n_demos: int,
+                      seed: int, shell: str = "", labels: str = "") -> TrainRequest:
         """What a training cell of ``method`` trains on: a demos task's first ``n_demos``
-        episodes, or every stored attempt (and, for a method that learns online,
-        ``shelf_online`` episodes of trial and error)."""
+        episodes of its store, or every attempt of the trial-and-error rounds' ``stores``
+        (Pick2Place on the learned shell of ``shell``, the one its rounds were chosen on,
+        reusing the rounds' labels in the folder ``labels``)."""
         demos = get_task(task).learns_from_demos
         method = get_method(method).checkpoint_of or method
         steps = {"pick2place": self.pick2place_steps, "gt-state": self.gt_state_steps,
                  "transporter": self.transporter_steps}[method]
-        online = self.shelf_online if get_method(method).learns_online and not demos else 0
-        return TrainRequest(task=task, data=(store,), episodes=n_demos if demos else -1,
+        on_shell = shell if method == "pick2place" and not demos else ""
+        return TrainRequest(task=task, data=tuple(stores), episodes=n_demos if demos else -1,
                             seed=seed, steps=steps, batch=self.pick2place_batch,
-                            augment=self.transporter_augment, online_episodes=online,
-                            epsilon=self.epsilon, updates_per_episode=self.shelf_updates)
+                            augment=self.transporter_augment, shell_checkpoint=on_shell,
+                            label_cache=labels if on_shell else "")
 
 
 PROFILES = {
     "smoke": Profile("smoke", demos=(1,), test_episodes=1, pick2place_steps=2,
                      pick2place_batch=1, gt_state_steps=20, transporter_steps=2,
-                     transporter_augment=False, shelf_episodes=1, shelf_attempts=3,
-                     shelf_online=1, shelf_updates=1, shell_objects=2, shell_views=1,
+                     transporter_augment=False, shelf_rounds=1, shelf_episodes=1,
+                     shelf_attempts=3, shelf_round_steps=2, shell_objects=2, shell_views=1,
                      shell_steps=2),
-    "cpu": Profile("cpu", test_episodes=100, pick2place_steps=3000),
+    "cpu": Profile("cpu", test_episodes=100, pick2place_steps=3000, shelf_rounds=8),
     "paper": Profile("paper", test_episodes=100, pick2place_steps=4000,
-                     gt_state_steps=20000, transporter_steps=20000, shelf_episodes=100,
-                     shelf_online=400),
+                     gt_state_steps=20000, transporter_steps=20000, shelf_rounds=10,
+                     shelf_episodes=100, shelf_round_steps=3000),
 }

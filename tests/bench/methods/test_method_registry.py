@@ -77,8 +77,8 @@ def test_the_harness_trains_a_cell_through_the_registry(tmp_path, monkeypatch, t
     monkeypatch.setitem(METHODS, "gt-state", rec)
     profile = PROFILES["cpu"]
     out = tmp_path / "cell.pt"
-    train_cell(TrainCell(table, "gt-state", n_demos, 3), tmp_path / "store", profile, out,
-               progress=False)
+    train_cell(TrainCell(table, "gt-state", n_demos, 3), (tmp_path / "store",), profile, out,
+               progress=False, runs=tmp_path)
     (req,) = rec.requests
     assert (req.task, req.data, req.episodes, req.seed) == (table, (str(tmp_path / "store"),),
                                                             episodes, 3)
@@ -86,13 +86,24 @@ def test_the_harness_trains_a_cell_through_the_registry(tmp_path, monkeypatch, t
     assert out.read_bytes() == b"checkpoint" and not out.with_suffix(".part").exists()
 
 
-def test_pick2place_learns_online_only_where_the_task_learns_by_trial_and_error():
+def test_shelf_cells_train_on_every_round_s_store_and_pick2place_on_the_learned_shell(
+        tmp_path):
     cpu = PROFILES["cpu"]
-    shelf = cpu.train_request("pick2place", "shelf", "s", 0, 0)
-    block = cpu.train_request("pick2place", "block-insertion", "s", 10, 0)
-    assert (shelf.online_episodes, shelf.episodes) == (cpu.shelf_online, -1)
-    assert (block.online_episodes, block.episodes) == (0, 10)
+    stores = ("r0", "r1")
+    shelf = cpu.train_request("pick2place", "shelf", stores, 0, 0, "shell.pt")
+    block = cpu.train_request("pick2place", "block-insertion", ("s",), 10, 0, "shell.pt")
+    gt = cpu.train_request("gt-state", "shelf", stores, 0, 0, "shell.pt")
+    assert (shelf.data, shelf.episodes, shelf.shell_checkpoint) == (stores, -1, "shell.pt")
+    assert (gt.data, gt.shell_checkpoint, gt.steps) == (stores, "", cpu.gt_state_steps)
+    assert (block.episodes, block.shell_checkpoint) == (10, "")  # as Table I was trained
     assert (block.steps, block.batch) == (cpu.pick2place_steps, cpu.pick2place_batch)
+    assert shelf.online_episodes == block.online_episodes == 0  # the rounds are the trials
+    (tmp_path / "shell.pt").write_bytes(b"unet")
+    t = cpu.trials_config("shelf", tmp_path / "shell.pt")
+    assert (t.rounds, t.scenes, t.attempts, t.epsilon, t.shell_checkpoint) == \
+        (cpu.shelf_rounds, cpu.shelf_episodes, cpu.shelf_attempts, cpu.epsilon,
+         str(tmp_path / "shell.pt"))
+    assert t.plateau.max_steps == cpu.shelf_round_steps
 
 
 def test_the_oracle_shell_ablation_evaluates_pick2place_s_checkpoints_and_trains_none():

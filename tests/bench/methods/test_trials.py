@@ -13,7 +13,9 @@ from p2p_bench.methods.trials import (
     ROUND_COLUMNS,
     PolicyAttempts,
     TrialsConfig,
+    _data_settings,
     _row,
+    _saved,
     in_region,
     ranked_distinct,
     region_placement,
@@ -126,6 +128,22 @@ def test_two_rounds_collect_then_train_on_every_store(tmp_path, capsys):
     assert longer[2]["total_successes"] == rows[1]["total_successes"] + longer[2]["successes"]
     with pytest.raises(UserError, match="another trials config"):
         run_trials(TrialsConfig(rounds=3, scenes=1, attempts=2), tmp_path / "t")
+
+
+def test_a_trials_run_is_the_same_wherever_its_shell_unet_lies_but_not_with_another(
+        tmp_path):
+    a, b, other = tmp_path / "a.pt", tmp_path / "b.pt", tmp_path / "c.pt"
+    a.write_bytes(b"unet")
+    b.write_bytes(b"unet")
+    other.write_bytes(b"another unet")
+    saved = _saved(TrialsConfig(shell_checkpoint=str(a)))
+    old = {k: v for k, v in saved.items() if k != "shell_sha256"}  # saved before the digest
+    moved = TrialsConfig(shell_checkpoint=str(b), workers=2, rounds=9)
+    assert _data_settings(saved) == _data_settings(_saved(moved)) == _data_settings(old)
+    assert _data_settings(saved) != _data_settings(_saved(TrialsConfig(
+        shell_checkpoint=str(other))))
+    assert _data_settings(saved) != _data_settings(_saved(TrialsConfig(shell_checkpoint=str(a),
+                                                                       epsilon=0.5)))
 
 
 def test_a_round_row_leaves_blank_what_its_store_did_not_record():

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,9 @@ from p2p_bench.tables.paper import METHOD_ORDER
 from p2p_bench.tables.profiles import PROFILES, Profile
 from p2p_data.errors import ConfigError, UserError
 from p2p_data.seeding import episode_seed
+from p2p_models.checkpoints import file_sha256
+
+REPO = Path(__file__).resolve().parents[3]
 
 
 def test_plan_orders_cells_and_names_them():
@@ -148,6 +152,11 @@ def test_an_hours_budget_leaves_stages_for_a_later_run(tmp_path):
 
 def test_shelf_smoke_run_and_report_fills_table2(tmp_path, capsys):
     runs = tmp_path / "runs"
+    # the committed framed UNet in place of the smoke's 2-step one, which sees no grasp: the
+    # rounds then make attempts and Pick2Place trains on them (the harness keeps a UNet found)
+    (runs / "checkpoints").mkdir(parents=True)
+    shutil.copy(REPO / "results" / "cpu" / "checkpoints" / "shell_unet-fill70.pt",
+                runs / "checkpoints")
     assert bench_main(["run", "--table", "shelf", "--profile", "smoke", "--runs", str(runs),
                        "--no-progress"]) == 0
     assert bench_main(["report", "--runs", str(runs)]) == 0
@@ -156,7 +165,6 @@ def test_shelf_smoke_run_and_report_fills_table2(tmp_path, capsys):
         "Oracle (demonstrator)", "Oracle-choice (ground truth over Pick2Place's candidates)",
         "GT-State MLP", "TransporterNet-SE(3)", "Pick2Place",
         "Pick2Place, oracle shell (ablation)"]
-    assert t2[5][1] in ("0.0", "100.0") and t2[5][2] in ("0.0", "100.0")  # Pick2Place ran
     # the shelf's object view is framed: its learned shell is a UNet trained for that framing
     shell = shell_path(runs, "shelf")
     assert shell.name == "shell_unet-fill70.pt" and shell.exists()
@@ -164,6 +172,12 @@ def test_shelf_smoke_run_and_report_fills_table2(tmp_path, capsys):
     rows = json.loads(rows_path(runs, TrainCell("shelf", "pick2place", 0, 0), "full")
                       .with_suffix(".json").read_text())
     assert rows["candidates"]["shell_checkpoint"] == str(shell)
+    # every shelf cell learned from the trial-and-error rounds, chosen on that same shell
+    rounds = list(csv.DictReader(open(runs / "trials" / "shelf" / "rounds.csv")))
+    assert len(rounds) == PROFILES["smoke"].shelf_rounds
+    saved = json.loads((runs / "trials" / "shelf" / "trials.json").read_text())
+    assert saved["shell_sha256"] == file_sha256(str(shell))
+    assert rounds[0]["policy"].endswith(f"learned shell {file_sha256(str(shell))[:12]}")
     long = {(r["method"], r["column"]): r
             for r in csv.DictReader(open(runs / "results_long.csv")) if r["table"] == "shelf"}
     for (method, _), r in long.items():
