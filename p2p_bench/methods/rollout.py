@@ -42,14 +42,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from p2p_data.assets.object_library import ObjectLibrary
+from p2p_data.camera import depth_to_world_points
 from p2p_data.errors import UserError
-from p2p_data.geometry import OrientedBox, transform_points
+from p2p_data.geometry import OrientedBox, invert_transform, transform_points
 from p2p_data.sim.attempt import Attempt, Outcome
 from p2p_data.sim.workspace import Workspace
 from p2p_data.sim.world import SimEnv
 from p2p_data.tasks import TaskConfig, build_scene, run_attempt
 from p2p_data.tasks.agent_input import AgentInput, from_scene
-from p2p_models.object.conversion import object_rotation, place_from_pixel
+from p2p_models.object.conversion import object_rotation, pixel_ray, place_from_pixel
 from p2p_models.object.shell import ShellPredictor
 from p2p_models.object.tsdf import ObjectTooLarge
 from p2p_models.pick2place.candidates import (
@@ -128,6 +129,47 @@ def in_region(c: Candidates, region: OrientedBox | None):
     return ok
 
 
+def region_pixels(c: Candidates, region: OrientedBox | None) -> np.ndarray | None:
+    """(V, K, H, W) bool: for each view, grasp and pixel, whether the placement there (as
+    :func:`p2p_models.object.conversion.place_from_pixel` makes it, before seating) puts the
+    object as the agent models it inside ``region``: :func:`in_region` for every pixel at
+    once (the object's extent in the region's frame is the same about every pixel's hit for
+    one view and grasp); None without a region. The instruction names the region, so
+    ranking only these pixels uses nothing more than the agent is told."""
+    if region is None or not c.grasps:
+        return None
+    inside = c.tsdf.inside_points()
+    T_box_world = invert_transform(region.T_world_box)
+    half = region.half_extents + REGION_TOL
+    out = np.zeros((len(c.views), len(c.grasps), *c.depths.shape[1:]), bool)
+    for vi, (depth, T_world_V) in enumerate(zip(c.depths, c.views, strict=True)):
+        lo, hi = _object_bounds(c, T_world_V, inside, T_box_world)
+        points, uv = depth_to_world_points(depth, c.intrinsics, T_world_V)
+        local = transform_points(T_box_world, points)[None]  # (1, N, 3)
+        ok = (np.all(local + lo[:, None] >= -half, axis=2)
+              & np.all(local + hi[:, None] <= half, axis=2))  # (K, N)
+        uv = uv.astype(int)
+        out[vi][:, uv[:, 1], uv[:, 0]] = ok
+    return out
+
+
+def _object_bounds(c: Candidates, T_world_V: np.ndarray, inside: np.ndarray,
+                   T_box_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(K, 3) each: per grasp, the least and greatest region-frame offset of the modelled
+    object's inside points from the pixel's hit, placed from view ``T_world_V``."""
+    T_world_O0 = c.T_world_C @ c.tsdf.T_cam_O
+    uv = (c.intrinsics.cx, c.intrinsics.cy)
+    hit = T_world_V[:3, :3] @ pixel_ray(uv, c.intrinsics) + T_world_V[:3, 3]  # depth 1 m
+    lo, hi = [], []
+    for g in c.grasps:
+        _, T_world_O = place_from_pixel(uv, 1.0, c.intrinsics, T_world_V, g.T_world_G,
+                                        T_world_O0, inside, CLEARANCE)
+        off = (transform_points(T_world_O, inside) - hit) @ T_box_world[:3, :3].T
+        lo.append(off.min(axis=0))
+        hi.append(off.max(axis=0))
+    return np.array(lo), np.array(hi)
+
+
 def random_placement(c: Candidates, rng: np.random.Generator) -> Placement | None:
     """A uniformly random valid pixel of a random (view, grasp) map, as a placement."""
     if not c.grasps:
@@ -170,7 +212,8 @@ def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
         c = top_views(c, scores, ranked_views)
     ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
                              c.T_world_C, top=top, clearance=CLEARANCE,
-                             volumes=c.grasp_volumes, kernels=kernels, refine_peak=refine_peak)
+                             volumes=c.grasp_volumes, kernels=kernels, refine_peak=refine_peak,
+                             pixels=region_pixels(c, region))
     ws, inside = admissible(workspace), in_region(c, region)
     return best_feasible(ranked, lambda p: ws(p) and inside(p)), False, c
 

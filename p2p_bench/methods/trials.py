@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from p2p_bench.methods.rollout import admissible, in_region, placement_at
+from p2p_bench.methods.rollout import admissible, in_region, placement_at, region_pixels
 from p2p_data.config import require, to_dict
 from p2p_data.errors import UserError
 from p2p_data.generation.config import GenConfig
@@ -126,9 +126,10 @@ class PolicyAttempts:
 
         def ok(p: Placement) -> bool:
             return ws(p) and region(p)
-        greedy = (ranked_distinct(model, c, ok, self.top, self.apart_px) if model is not None
-                  else [])
-        up = upward_pixels(c, self.support_deg)
+        pixels = region_pixels(c, inp.target_region)
+        greedy = (ranked_distinct(model, c, ok, self.top, self.apart_px, pixels)
+                  if model is not None else [])
+        up = upward_pixels(c, self.support_deg, pixels)
         out: list[tuple[Attempt, Outcome]] = []
         for _ in range(4 * n):  # a random draw may be inadmissible: a few more tries
             if len(out) == n:
@@ -155,12 +156,14 @@ def _loaded(checkpoint: str, shell_checkpoint: str):
     return model, shell
 
 
-def ranked_distinct(model, c: Candidates, ok, top: int, apart_px: int) -> list[Placement]:
+def ranked_distinct(model, c: Candidates, ok, top: int, apart_px: int,
+                    pixels: np.ndarray | None = None) -> list[Placement]:
     """The model's ``top`` ranked placements that ``ok`` admits, leaving out any within
-    ``apart_px`` pixels of a better one of the same view and grasp."""
+    ``apart_px`` pixels of a better one of the same view and grasp; only at ``pixels``
+    (V, K, H, W) bool where given (:func:`region_pixels`)."""
     ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
                              c.T_world_C, top=top, clearance=CLEARANCE,
-                             volumes=c.grasp_volumes)
+                             volumes=c.grasp_volumes, pixels=pixels)
     kept: list[Placement] = []
     for p in ranked:
         if not ok(p):
@@ -173,17 +176,22 @@ def ranked_distinct(model, c: Candidates, ok, top: int, apart_px: int) -> list[P
     return kept
 
 
-def upward_pixels(c: Candidates, min_up_deg: float | None = SUPPORT_DEG) -> list[np.ndarray]:
+def upward_pixels(c: Candidates, min_up_deg: float | None = SUPPORT_DEG,
+                  pixels: np.ndarray | None = None) -> list[np.ndarray]:
     """Per view, the (N, 2) pixels (u, v) whose reconstructed surface faces up, its normal
     within ``min_up_deg`` of world +z (:func:`p2p_models.pick2place.affordance.view_normals`):
-    where an object can be set down; every pixel that sees something for None."""
+    where an object can be set down; every pixel that sees something for None; only those
+    ``pixels`` admits where given ((V, H, W) bool, or (V, K, H, W): any grasp's,
+    :func:`region_pixels`)."""
+    keep = (np.ones(c.depths.shape, bool) if pixels is None
+            else pixels.any(axis=1) if pixels.ndim == 4 else pixels)
     if min_up_deg is None:
-        return [np.argwhere(d > 0)[:, ::-1] for d in c.depths]
+        return [np.argwhere((d > 0) & k)[:, ::-1] for d, k in zip(c.depths, keep, strict=True)]
     n_xy = view_normals(torch.from_numpy(c.depths), c.intrinsics.fy).numpy()  # (V, 2, H, W)
     n_z = -np.sqrt(np.clip(1.0 - (n_xy ** 2).sum(axis=1), 0.0, 1.0))  # facing the camera
     n_view = np.stack([n_xy[:, 0], n_xy[:, 1], n_z], axis=1)
     up = np.einsum("vj,vjhw->vhw", c.views[:, 2, :3], n_view)  # world z of the normal
-    ok = (up >= np.cos(np.radians(min_up_deg))) & (np.abs(n_xy).sum(axis=1) > 0)
+    ok = (up >= np.cos(np.radians(min_up_deg))) & (np.abs(n_xy).sum(axis=1) > 0) & keep
     return [np.argwhere(o)[:, ::-1] for o in ok]
 
 

@@ -82,16 +82,22 @@ def _chunk_maps(model: AffordanceModel, d: torch.Tensor, kernels: torch.Tensor,
 
 
 def _top_pixels(model: AffordanceModel, depths: np.ndarray, kernels: torch.Tensor, top: int,
-                chunk: int, with_grids: bool
+                chunk: int, with_grids: bool, pixels: np.ndarray | None = None
                 ) -> tuple[list[tuple[float, int, int, int, int]], Grids]:
     """The ``top`` best (logit, view, grasp, u, v) over all maps, ``chunk`` views at a
-    time, and, ``with_grids``, the grids of their maps (:func:`_chunk_maps`)."""
+    time, and, ``with_grids``, the grids of their maps (:func:`_chunk_maps`); only pixels
+    that see something and, given ``pixels`` (V, H, W) or (V, K, H, W) bool (per view, or
+    per view and grasp), that it admits."""
     best: list[tuple[float, int, int, int, int]] = []
     grids: Grids = {}
     for v0 in range(0, len(depths), chunk):
         d = torch.as_tensor(depths[v0:v0 + chunk], dtype=torch.float32)
         scores, grid = _chunk_maps(model, d, kernels, with_grids)
-        scores = torch.where((d > 0)[:, None], scores, torch.full_like(scores, -torch.inf))
+        valid = (d > 0)[:, None]
+        if pixels is not None:
+            mask = torch.from_numpy(np.asarray(pixels[v0:v0 + chunk], bool))
+            valid = valid & (mask[:, None] if mask.dim() == 3 else mask)
+        scores = torch.where(valid, scores, torch.full_like(scores, -torch.inf))
         vals, idx = torch.topk(scores.flatten(), min(top, scores.numel()))
         _, k_n, h, w = scores.shape
         for val, i in zip(vals.tolist(), idx.tolist(), strict=True):
@@ -146,13 +152,14 @@ def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarra
                     intr: Intrinsics, grasps: Sequence[Grasp], tsdf: ObjectTSDF,
                     T_world_C: np.ndarray, top: int = 100, clearance: float = 0.005,
                     volumes: torch.Tensor | None = None, chunk: int = 16,
-                    kernels: torch.Tensor | None = None, refine_peak: bool = True
-                    ) -> list[Placement]:
+                    kernels: torch.Tensor | None = None, refine_peak: bool = True,
+                    pixels: np.ndarray | None = None) -> list[Placement]:
     """The ``top`` best placements over ``depths`` (V, H, W) (m) rendered from ``views``
     (V, 4, 4) ``T_world_V``, for ``grasps`` on the object whose TSDF is ``tsdf``, captured by
     the object view at ``T_world_C``; ``volumes`` the grasps' rotated TSDFs and ``kernels``
     their encodings, if already made; with ``refine_peak``, each position refined within
-    its grid cell (:func:`refined_pixel`).
+    its grid cell (:func:`refined_pixel`); ``pixels`` (V, H, W) or (V, K, H, W) bool: only
+    those ranked (None: every pixel that sees something).
     Each grasp's TSDF is encoded once; views are scored ``chunk`` at a time, each encoded
     once (its maps' grids kept for the refinement)."""
     if not grasps:
@@ -165,7 +172,7 @@ def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarra
     inside = tsdf.inside_points()
     out = []
     refine = refine_peak and not model.cfg.subpixel
-    best, grids = _top_pixels(model, depths, kernels, top, chunk, refine)
+    best, grids = _top_pixels(model, depths, kernels, top, chunk, refine, pixels)
     for val, vi, gi, x, y in best:
         T_pick = grasps[gi].T_world_G
         at: tuple[float, float] = (x, y)

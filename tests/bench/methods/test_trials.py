@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from p2p_bench.methods.rollout import admissible, random_placement
+from p2p_bench.methods.rollout import admissible, placement_at, random_placement, region_pixels
 from p2p_bench.methods.trials import (
     CHOSEN,
     ROUND_COLUMNS,
@@ -35,6 +35,8 @@ from p2p_data.tasks import build_scene
 from p2p_data.tasks.agent_input import from_scene
 from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
 from p2p_models.pick2place.candidates import CandidateConfig, make_candidates
+from p2p_models.pick2place.labels import CLEARANCE
+from p2p_models.pick2place.policy import rank_placements
 from p2p_models.plateau import PlateauConfig
 
 SEED = episode_seed(round_seed(0, 0), "shelf", "train", 0)
@@ -65,6 +67,30 @@ def test_exploration_puts_the_modelled_object_in_the_target_region(shelf_candida
     plain = [random_placement(c, rng) for _ in range(40)]
     assert sum(ok(p) for p in plain if p is not None) < 20
     assert in_region(c, None)(plain[0])  # no region: anything
+
+
+def test_region_pixels_are_the_placements_that_put_the_object_in_the_region(
+        shelf_candidates):
+    inp, c, _ = shelf_candidates
+    px = region_pixels(c, inp.target_region)
+    assert px.shape == (len(c.views), len(c.grasps), *c.depths.shape[1:])
+    assert 0 < px.sum() < 0.5 * (c.depths > 0).sum() * len(c.grasps)
+    ok, rng = in_region(c, inp.target_region), np.random.default_rng(3)
+    seen = np.argwhere(c.depths > 0)  # (N, 3): view, v, u
+    tried = [(int(v), int(rng.integers(len(c.grasps))), int(u), int(y))
+             for v, y, u in seen[rng.choice(len(seen), 150)]]
+    admitted = np.argwhere(px)
+    tried += [(int(v), int(g), int(u), int(y))
+              for v, g, y, u in admitted[rng.choice(len(admitted), 50)]]
+    for v, g, u, y in tried:  # the same answer as the check of one placement
+        assert px[v, g, y, u] == ok(placement_at(c, v, g, (u, y))), (v, g, u, y)
+    assert region_pixels(c, None) is None
+    model = AffordanceModel(AffordanceConfig(object_stride=2,
+                                             tsdf_resolution=c.tsdf.values.shape[0]))
+    ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
+                             c.T_world_C, top=100, clearance=CLEARANCE,
+                             volumes=c.grasp_volumes, refine_peak=False, pixels=px)
+    assert len(ranked) == 100 and all(ok(p) for p in ranked)  # only admitted pixels ranked
 
 
 def test_greedy_placements_are_ranked_admissible_and_apart(shelf_candidates):
