@@ -203,7 +203,10 @@ def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
     """The chosen placement (module docstring), whether it was an exploratory one, and the
     candidates it indexes (with the refined views, restricted to the ``ranked_views`` best,
     when ``refine_cfg`` has rounds); ``refine_peak``: positions refined within the map's
-    grid cell (:func:`p2p_models.pick2place.policy.refined_pixel`)."""
+    grid cell (:func:`p2p_models.pick2place.policy.refined_pixel`); with a target
+    ``region``, only pixels whose placement it admits are ranked (:func:`region_pixels`),
+    at whole pixels (a refined position leaves the pixel the region admitted: on the
+    round-2 shelf checkpoint's best 400 it put every one outside the region)."""
     if epsilon > 0 and rng.random() < epsilon:
         return random_placement(c, rng), True, c
     kernels = model.object(c.grasp_volumes) if c.grasps else None
@@ -212,7 +215,8 @@ def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
         c = top_views(c, scores, ranked_views)
     ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
                              c.T_world_C, top=top, clearance=CLEARANCE,
-                             volumes=c.grasp_volumes, kernels=kernels, refine_peak=refine_peak,
+                             volumes=c.grasp_volumes, kernels=kernels,
+                             refine_peak=refine_peak and region is None,
                              pixels=region_pixels(c, region))
     ws, inside = admissible(workspace), in_region(c, region)
     return best_feasible(ranked, lambda p: ws(p) and inside(p)), False, c

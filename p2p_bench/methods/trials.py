@@ -160,10 +160,12 @@ def ranked_distinct(model, c: Candidates, ok, top: int, apart_px: int,
                     pixels: np.ndarray | None = None) -> list[Placement]:
     """The model's ``top`` ranked placements that ``ok`` admits, leaving out any within
     ``apart_px`` pixels of a better one of the same view and grasp; only at ``pixels``
-    (V, K, H, W) bool where given (:func:`region_pixels`)."""
+    (V, K, H, W) bool where given (:func:`region_pixels`), then at whole pixels (as
+    :func:`p2p_bench.methods.rollout.decide`)."""
     ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
                              c.T_world_C, top=top, clearance=CLEARANCE,
-                             volumes=c.grasp_volumes, pixels=pixels)
+                             volumes=c.grasp_volumes, pixels=pixels,
+                             refine_peak=pixels is None)
     kept: list[Placement] = []
     for p in ranked:
         if not ok(p):

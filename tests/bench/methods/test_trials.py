@@ -91,6 +91,9 @@ def test_region_pixels_are_the_placements_that_put_the_object_in_the_region(
                              c.T_world_C, top=100, clearance=CLEARANCE,
                              volumes=c.grasp_volumes, refine_peak=False, pixels=px)
     assert len(ranked) == 100 and all(ok(p) for p in ranked)  # only admitted pixels ranked
+    greedy = ranked_distinct(model, c, ok, 100, 6, px)  # at whole pixels: all still admitted
+    assert greedy and all(ok(p) for p in greedy) and all(p.uv in {q.uv for q in ranked}
+                                                         for p in greedy)
 
 
 def test_greedy_placements_are_ranked_admissible_and_apart(shelf_candidates):
