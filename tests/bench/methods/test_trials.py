@@ -7,7 +7,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from p2p_bench.methods.rollout import admissible, placement_at, random_placement, region_pixels
+from p2p_bench.methods.rollout import (
+    admissible,
+    decide,
+    placement_at,
+    random_placement,
+    region_pixels,
+)
 from p2p_bench.methods.trials import (
     CHOSEN,
     ROUND_COLUMNS,
@@ -50,11 +56,11 @@ def shelf_candidates():
         scene = build_scene(env, cfg, SEED)
         inp = from_scene(scene, "shelf")
         c = make_candidates(inp, CandidateConfig.for_task("shelf"), np.random.default_rng(0))
-        return inp, c, admissible(scene.workspace)
+        return inp, c, admissible(scene.workspace), scene.workspace
 
 
 def test_exploration_puts_the_modelled_object_in_the_target_region(shelf_candidates):
-    inp, c, _ = shelf_candidates
+    inp, c, _, _ = shelf_candidates
     assert inp.target_region is not None  # the shelf's instruction
     inside, region, rng = c.tsdf.inside_points(), inp.target_region, np.random.default_rng(1)
     ok = in_region(c, region)
@@ -71,7 +77,7 @@ def test_exploration_puts_the_modelled_object_in_the_target_region(shelf_candida
 
 def test_region_pixels_are_the_placements_that_put_the_object_in_the_region(
         shelf_candidates):
-    inp, c, _ = shelf_candidates
+    inp, c, _, workspace = shelf_candidates
     px = region_pixels(c, inp.target_region)
     assert px.shape == (len(c.views), len(c.grasps), *c.depths.shape[1:])
     assert 0 < px.sum() < 0.5 * (c.depths > 0).sum() * len(c.grasps)
@@ -94,10 +100,14 @@ def test_region_pixels_are_the_placements_that_put_the_object_in_the_region(
     greedy = ranked_distinct(model, c, ok, 100, 6, px)  # at whole pixels: all still admitted
     assert greedy and all(ok(p) for p in greedy) and all(p.uv in {q.uv for q in ranked}
                                                          for p in greedy)
+    # evaluation's choice too: with the region, one that it admits
+    chosen, explored, _ = decide(model, c, workspace, np.random.default_rng(0),
+                                 region=inp.target_region)
+    assert chosen is not None and not explored and ok(chosen)
 
 
 def test_greedy_placements_are_ranked_admissible_and_apart(shelf_candidates):
-    _, c, ok = shelf_candidates
+    _, c, ok, _ = shelf_candidates
     model = AffordanceModel(AffordanceConfig(object_stride=2,
                                              tsdf_resolution=c.tsdf.values.shape[0]))
     kept = ranked_distinct(model, c, ok, top=200, apart_px=6)
