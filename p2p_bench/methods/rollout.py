@@ -206,7 +206,8 @@ def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
     grid cell (:func:`p2p_models.pick2place.policy.refined_pixel`); with a target
     ``region``, only pixels whose placement it admits are ranked (:func:`region_pixels`),
     at whole pixels (a refined position leaves the pixel the region admitted: on the
-    round-2 shelf checkpoint's best 400 it put every one outside the region)."""
+    round-2 shelf checkpoint's best 400 it put every one outside the region), and the
+    choice is the best one still in the region once seated."""
     if epsilon > 0 and rng.random() < epsilon:
         return random_placement(c, rng), True, c
     kernels = model.object(c.grasp_volumes) if c.grasps else None
@@ -219,7 +220,16 @@ def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
                              refine_peak=refine_peak and region is None,
                              pixels=region_pixels(c, region))
     ws, inside = admissible(workspace), in_region(c, region)
-    return best_feasible(ranked, lambda p: ws(p) and inside(p)), False, c
+    if region is None:  # seated by _choice
+        return best_feasible(ranked, lambda p: ws(p) and inside(p)), False, c
+    return _first_seated(ranked, c, lambda p: ws(p) and inside(p)), False, c
+
+
+def _first_seated(ranked: list[Placement], c: Candidates, ok: Callable[[Placement], bool]
+                  ) -> Placement | None:
+    """The best of ``ranked`` that ``ok`` admits before and after seating (a placement at the
+    region's edge can slide out as it is seated), as ranked: :func:`_choice` seats it."""
+    return next((p for p in ranked if ok(p) and ok(seat(p, c, CLEARANCE, c.press))), None)
 
 
 def _choice(p: Placement | None, c: Candidates, explored: bool = False) -> Choice:

@@ -131,22 +131,30 @@ class PolicyAttempts:
                   if model is not None else [])
         up = upward_pixels(c, self.support_deg, pixels)
         out: list[tuple[Attempt, Outcome]] = []
-        for _ in range(4 * n):  # a random draw may be inadmissible: a few more tries
-            if len(out) == n:
-                break
-            explore = not greedy or rng.random() < self.epsilon
+        tries = 0  # a random draw may be inadmissible: a few more tries
+        while len(out) < n and (greedy or tries < 4 * n):
+            # out of random tries: the ranked list's rest only
+            explore = not greedy or (tries < 4 * n and rng.random() < self.epsilon)
+            tries += explore
             p = (region_placement(c, inp.target_region, rng, up=up) if explore
                  else greedy.pop(0))
-            if p is None or not ok(p):
-                continue
-            p = seat(p, c, CLEARANCE, c.press)
-            if not ok(p):  # seated, it slid out
+            p = seated_if(p, c, ok)  # the model's next one where seating slides it out
+            if p is None:
                 continue
             attempt = Attempt(p.T_pick, p.a_insert, p.T_place)
             o = run_attempt(scene, attempt)
             out.append((attempt, replace(o, details={**o.details, CHOSEN: (
                 "explore" if explore else "greedy")})))
         return out
+
+
+def seated_if(p: Placement | None, c: Candidates, ok) -> Placement | None:
+    """``p`` seated (:func:`p2p_models.pick2place.seating.seat`) where ``ok`` admits it
+    before and after; else None."""
+    if p is None or not ok(p):
+        return None
+    p = seat(p, c, CLEARANCE, c.press)
+    return p if ok(p) else None
 
 
 @functools.lru_cache(maxsize=2)

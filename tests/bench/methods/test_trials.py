@@ -43,6 +43,7 @@ from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
 from p2p_models.pick2place.candidates import CandidateConfig, make_candidates
 from p2p_models.pick2place.labels import CLEARANCE
 from p2p_models.pick2place.policy import rank_placements
+from p2p_models.pick2place.seating import seat
 from p2p_models.plateau import PlateauConfig
 
 SEED = episode_seed(round_seed(0, 0), "shelf", "train", 0)
@@ -104,6 +105,7 @@ def test_region_pixels_are_the_placements_that_put_the_object_in_the_region(
     chosen, explored, _ = decide(model, c, workspace, np.random.default_rng(0),
                                  region=inp.target_region)
     assert chosen is not None and not explored and ok(chosen)
+    assert ok(seat(chosen, c, CLEARANCE, c.press))  # and still once seated, as attempted
 
 
 def test_greedy_placements_are_ranked_admissible_and_apart(shelf_candidates):
