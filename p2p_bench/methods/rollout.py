@@ -129,6 +129,12 @@ def in_region(c: Candidates, region: OrientedBox | None):
     return ok
 
 
+REGION_TOP = 2000
+"""Placements ranked where a target region constrains the choice: the best few hundred can
+lie at one spot of the region's edge that seating slides out of (an untrained model's 200
+best did, on one training scene)."""
+
+
 def region_pixels(c: Candidates, region: OrientedBox | None) -> np.ndarray | None:
     """(V, K, H, W) bool: for each view, grasp and pixel, whether the placement there (as
     :func:`p2p_models.object.conversion.place_from_pixel` makes it, before seating) puts the
@@ -215,7 +221,8 @@ def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
         c, scores = refine(c, model_view_scores(model, kernels), refine_cfg)
         c = top_views(c, scores, ranked_views)
     ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
-                             c.T_world_C, top=top, clearance=CLEARANCE,
+                             c.T_world_C, top=top if region is None else REGION_TOP,
+                             clearance=CLEARANCE,
                              volumes=c.grasp_volumes, kernels=kernels,
                              refine_peak=refine_peak and region is None,
                              pixels=region_pixels(c, region))

@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import torch
 
 from p2p_bench.methods.rollout import (
     admissible,
@@ -92,6 +93,7 @@ def test_region_pixels_are_the_placements_that_put_the_object_in_the_region(
     for v, g, u, y in tried:  # the same answer as the check of one placement
         assert px[v, g, y, u] == ok(placement_at(c, v, g, (u, y))), (v, g, u, y)
     assert region_pixels(c, None) is None
+    torch.manual_seed(0)
     model = AffordanceModel(AffordanceConfig(object_stride=2,
                                              tsdf_resolution=c.tsdf.values.shape[0]))
     ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
