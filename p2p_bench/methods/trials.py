@@ -138,23 +138,18 @@ class PolicyAttempts:
             tries += explore
             p = (region_placement(c, inp.target_region, rng, up=up) if explore
                  else greedy.pop(0))
-            p = seated_if(p, c, ok)  # the model's next one where seating slides it out
-            if p is None:
+            if p is None or not ok(p):
+                continue
+            p = seat(p, c, CLEARANCE, c.press)
+            if explore and not ok(p):
+                # a random draw that seating slides out of the region is drawn again; the
+                # model's choice is tried all the same, so that it learns from the failure
                 continue
             attempt = Attempt(p.T_pick, p.a_insert, p.T_place)
             o = run_attempt(scene, attempt)
             out.append((attempt, replace(o, details={**o.details, CHOSEN: (
                 "explore" if explore else "greedy")})))
         return out
-
-
-def seated_if(p: Placement | None, c: Candidates, ok) -> Placement | None:
-    """``p`` seated (:func:`p2p_models.pick2place.seating.seat`) where ``ok`` admits it
-    before and after; else None."""
-    if p is None or not ok(p):
-        return None
-    p = seat(p, c, CLEARANCE, c.press)
-    return p if ok(p) else None
 
 
 @functools.lru_cache(maxsize=2)
