@@ -129,7 +129,10 @@ class PolicyAttempts:
         pixels = region_pixels(c, inp.target_region)
         greedy = (ranked_distinct(model, c, ok, self.top, self.apart_px, pixels)
                   if model is not None else [])
-        up = upward_pixels(c, self.support_deg, pixels)
+        # drawn over every upward pixel, then kept where in the region: drawing only from
+        # region_pixels' (any grasp) over-weights tight spots (rounds 3-5: 8-10% of random
+        # attempts succeeded, against 11-14% in rounds 0-2)
+        up = upward_pixels(c, self.support_deg)
         out: list[tuple[Attempt, Outcome]] = []
         tries = 0  # a random draw may be inadmissible: a few more tries
         while len(out) < n and (greedy or tries < 4 * n):
