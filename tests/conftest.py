@@ -29,3 +29,19 @@ def block_store(tmp_path_factory):
     out = tmp_path_factory.mktemp("stores") / "block"
     assert gen_main(block_args(out)) == 0
     return out
+
+
+@pytest.fixture
+def shelf_runs(tmp_path):
+    """A runs folder holding the committed framed shell UNet, as ``p2p-bench run --table
+    shelf`` would train it (the harness keeps a UNet it finds): the smoke profile's 2-step
+    UNet sees no grasp, so its trial-and-error rounds would make no attempt to learn from."""
+    import shutil
+    from pathlib import Path
+
+    runs = tmp_path / "runs"
+    (runs / "checkpoints").mkdir(parents=True)
+    shutil.copy(Path(__file__).resolve().parents[1] / "results" / "cpu" / "checkpoints" /
+                "shell_unet-fill70.pt", runs / "checkpoints")
+    return runs
+

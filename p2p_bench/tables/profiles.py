@@ -104,7 +104,7 @@ class Profile:
         method = get_method(method).checkpoint_of or method
         steps = {"pick2place": self.pick2place_steps, "gt-state": self.gt_state_steps,
                  "transporter": self.transporter_steps}[method]
-        on_shell = shell if method == "pick2place" and not demos else ""
+        on_shell = shell if get_method(method).shell == "learned" and not demos else ""
         return TrainRequest(task=task, data=tuple(stores), episodes=n_demos if demos else -1,
                             seed=seed, steps=steps, batch=self.pick2place_batch,
                             augment=self.transporter_augment, shell_checkpoint=on_shell,

@@ -2,7 +2,6 @@
 
 import csv
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -27,8 +26,6 @@ from p2p_bench.tables.profiles import PROFILES, Profile
 from p2p_data.errors import ConfigError, UserError
 from p2p_data.seeding import episode_seed
 from p2p_models.checkpoints import file_sha256
-
-REPO = Path(__file__).resolve().parents[3]
 
 
 def test_plan_orders_cells_and_names_them():
@@ -150,13 +147,8 @@ def test_an_hours_budget_leaves_stages_for_a_later_run(tmp_path):
     assert not list((tmp_path / "rows").rglob("*.csv"))
 
 
-def test_shelf_smoke_run_and_report_fills_table2(tmp_path, capsys):
-    runs = tmp_path / "runs"
-    # the committed framed UNet in place of the smoke's 2-step one, which sees no grasp: the
-    # rounds then make attempts and Pick2Place trains on them (the harness keeps a UNet found)
-    (runs / "checkpoints").mkdir(parents=True)
-    shutil.copy(REPO / "results" / "cpu" / "checkpoints" / "shell_unet-fill70.pt",
-                runs / "checkpoints")
+def test_shelf_smoke_run_and_report_fills_table2(shelf_runs, capsys):
+    runs = shelf_runs  # the committed framed UNet: the rounds make attempts to learn from
     assert bench_main(["run", "--table", "shelf", "--profile", "smoke", "--runs", str(runs),
                        "--no-progress"]) == 0
     assert bench_main(["report", "--runs", str(runs)]) == 0

@@ -98,12 +98,12 @@ def test_bad_object_set_arguments_are_one_line_errors(tmp_path, capsys, argv, ma
     assert match in err and err.count("\n") == 1
 
 
-def test_table_ii_is_evaluated_on_ycb_test_scenes(ycb_root, tmp_path, capsys):
+def test_table_ii_is_evaluated_on_ycb_test_scenes(ycb_root, shelf_runs, capsys):
     import json
 
     from p2p_bench.cli.main import main as bench_main
 
-    runs = tmp_path / "runs"
+    runs = shelf_runs
     assert bench_main(["run", "--table", "shelf", "--profile", "smoke", "--methods",
                        "pick2place", "--test-set", "ycb", "--ycb-root", str(ycb_root),
                        "--runs", str(runs), "--no-progress"]) == 0
