@@ -90,6 +90,12 @@ class PolicyAttempts:
     """The learned shell's UNet the candidates are built on; empty: the true mesh's shell."""
     epsilon: float = 0.3
     top: int = 400
+    """The model's best placements a scene's greedy attempts are drawn from, in order. Not
+    evaluation's choice exactly (:func:`p2p_bench.methods.rollout.decide`: the best of
+    ``REGION_TOP`` = 2000 still in the region once seated): here the model's choice is
+    tried even where seating slides it out of the region, so that it learns from that
+    failure, and ``first_choice`` counts such a scene as a failure where evaluation would
+    have taken the next placement."""
     apart_px: int = 6
     support_deg: float | None = SUPPORT_DEG
     """Exploratory pixels see a surface facing up within this angle (:func:`upward_pixels`);
@@ -184,22 +190,17 @@ def ranked_distinct(model, c: Candidates, ok, top: int, apart_px: int,
     return kept
 
 
-def upward_pixels(c: Candidates, min_up_deg: float | None = SUPPORT_DEG,
-                  pixels: np.ndarray | None = None) -> list[np.ndarray]:
+def upward_pixels(c: Candidates, min_up_deg: float | None = SUPPORT_DEG) -> list[np.ndarray]:
     """Per view, the (N, 2) pixels (u, v) whose reconstructed surface faces up, its normal
     within ``min_up_deg`` of world +z (:func:`p2p_models.pick2place.affordance.view_normals`):
-    where an object can be set down; every pixel that sees something for None; only those
-    ``pixels`` admits where given ((V, H, W) bool, or (V, K, H, W): any grasp's,
-    :func:`region_pixels`)."""
-    keep = (np.ones(c.depths.shape, bool) if pixels is None
-            else pixels.any(axis=1) if pixels.ndim == 4 else pixels)
+    where an object can be set down; every pixel that sees something for None."""
     if min_up_deg is None:
-        return [np.argwhere((d > 0) & k)[:, ::-1] for d, k in zip(c.depths, keep, strict=True)]
+        return [np.argwhere(d > 0)[:, ::-1] for d in c.depths]
     n_xy = view_normals(torch.from_numpy(c.depths), c.intrinsics.fy).numpy()  # (V, 2, H, W)
     n_z = -np.sqrt(np.clip(1.0 - (n_xy ** 2).sum(axis=1), 0.0, 1.0))  # facing the camera
     n_view = np.stack([n_xy[:, 0], n_xy[:, 1], n_z], axis=1)
     up = np.einsum("vj,vjhw->vhw", c.views[:, 2, :3], n_view)  # world z of the normal
-    ok = (up >= np.cos(np.radians(min_up_deg))) & (np.abs(n_xy).sum(axis=1) > 0) & keep
+    ok = (up >= np.cos(np.radians(min_up_deg))) & (np.abs(n_xy).sum(axis=1) > 0)
     return [np.argwhere(o)[:, ::-1] for o in ok]
 
 

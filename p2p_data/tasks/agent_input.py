@@ -10,9 +10,10 @@ built scene (:func:`p2p_data.tasks.observe`), :func:`from_store` decodes the arr
 generated dataset stored for it (depth to 0.25 mm, :mod:`p2p_data.store.schema`).
 
 The task's known geometry comes from its :class:`p2p_data.tasks.base.Task`: ``support_z``
-and ``view_target`` (block insertion: the centre of the fixture's sampling range, a task
-constant, not the episode's fixture; shelf placing: the target region's centre, the
-region being the task's instruction).
+(and ``support_box``, the support's solid where it has edges) and ``view_target`` (block
+insertion: the centre of the fixture's sampling range, a task constant, not the episode's
+fixture; shelf placing: the target region's centre, the region being the task's
+instruction).
 """
 
 from __future__ import annotations
@@ -77,6 +78,9 @@ class AgentInput:
     """The region the object must end in where that is the task's instruction (shelf: the
     target level's free volume, m, world); None where finding the target is the task
     (block insertion's fixture)."""
+    support_box: OrientedBox | None = None
+    """The solid the object stands on, where the task knows its extent
+    (:attr:`p2p_data.tasks.base.Task.support_box`); None: a plane at ``support_z``."""
 
 
 def from_scene(scene: Scene, task: str) -> AgentInput:
@@ -94,7 +98,8 @@ def from_scene(scene: Scene, task: str) -> AgentInput:
                   lambda: spec.demonstration(scene))
     return AgentInput(task, scene.seed, obs.captures, ov.depth, ov.mask, ov.camera,
                       spec.support_z, spec.view_target(target), truth,
-                      scene.config.end_effector, spec.instruction_region(target))
+                      scene.config.end_effector, spec.instruction_region(target),
+                      spec.support_box)
 
 
 def _stored_captures(store: Store, a: dict[str, np.ndarray]) -> CaptureSet:
@@ -142,4 +147,4 @@ def from_store(store: Store, index: int, library: ObjectLibrary | None = None) -
                       Camera(intr, a["object_view/T_world_cam"]), spec.support_z,
                       spec.view_target(target), truth,
                       store.attrs["task_config"].get("end_effector", "parallel-jaw"),
-                      spec.instruction_region(target))
+                      spec.instruction_region(target), spec.support_box)

@@ -97,6 +97,10 @@ class Task(ABC):
     """What the task's target box is called in pictures."""
     support_z: float
     """Height (m) of the surface the object to place stands on."""
+    support_box: OrientedBox | None = None
+    """The solid the object to place stands on (world, m; its top at ``support_z``) where
+    it has edges an object can overhang (the shelf's side table); None: a plane without
+    end at ``support_z`` (block insertion's table)."""
     press: float = 0.0
     """How far (m) an agent may plan its insertion past the contact it expects: a task whose
     insertion is a guarded move (it stops on contact, block insertion) lets the move find

@@ -11,7 +11,7 @@ import numpy as np
 import trimesh
 
 from p2p_data.assets.object_library import ObjectLibrary
-from p2p_data.geometry import OrientedBox
+from p2p_data.geometry import OrientedBox, make_transform
 from p2p_data.sim.attempt import Attempt, Outcome
 from p2p_data.sim.captures import CaptureConfig
 from p2p_data.sim.world import SimConfig, SimEnv
@@ -21,6 +21,8 @@ from p2p_data.tasks.explorer import explore
 from p2p_data.tasks.shelf_planner import demonstrate, has_placement
 from p2p_data.tasks.shelf_scene import (
     SHELF_CAPTURE,
+    TABLE_CENTRE,
+    TABLE_HALF,
     TABLE_TOP,
     ShelfScene,
     ShelfTaskConfig,
@@ -49,6 +51,11 @@ class ShelfPlacing(Task):
     """The widest shelf and the side table, floor to above the roof."""
     target_label = "target region"
     support_z = float(TABLE_TOP)
+    support_box = OrientedBox(make_transform(translation=(*TABLE_CENTRE, TABLE_HALF[2])),
+                              np.array(TABLE_HALF))
+    """The side table: a wide object can overhang its edge, and be grasped under its rim
+    there (as the planner does: 5 of the first 20 test scenes' objects, plates and bowls
+    wider than the jaws open, offer no other grasp)."""
     seat_gap = 0.008
     """Half a voxel (4 mm) and 4 mm of reconstruction error: the object is released 13 mm
     short of the board or wall it would touch, and falls that far."""

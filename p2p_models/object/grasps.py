@@ -19,8 +19,13 @@ the support it stands on. Output: up to K diverse grasps ``T_world_G`` (gripper 
    ``MAX_OPENING``): neither finger nor the palm, nor the space they sweep over the last
    ``approach`` m of the approach, meets the convex hull of the shell points grown by
    ``hull_margin`` (the tasks simulate objects by their convex hulls, so a finger reaching
-   into a concavity, a mug's handle, would hit there); every corner of the fingers and palm at least
-   ``table_clearance`` above the support, at the grasp and at the start of the approach.
+   into a concavity, a mug's handle, would hit there); nor the support: where the task
+   knows the support's solid (``support``, the shelf's side table) the fingers and palm,
+   swept the same way, stay out of it grown by ``table_clearance``, so a finger may reach
+   under the rim of an object that overhangs the support's edge (a wide plate or bowl
+   offers no other pair within the jaws' opening); else the support is a plane without end
+   at ``support_z``, and every corner of the fingers and palm stays ``table_clearance``
+   above it, at the grasp and at the start of the approach.
 5. **Score** in [0, 1]: ``0.5 * antipodality`` (mean cosine of the normals to the closing
    axis) ``+ 0.3 * centring`` (1 at the shell's centroid, 0 at 5 cm off it, so gravity
    twists the grasp little) ``+ 0.2 * downness`` (how far ``z`` points down; top grasps
@@ -37,7 +42,13 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from p2p_data.config import require
-from p2p_data.geometry import invert_transform, make_transform, rotation_angle_deg, transform_points
+from p2p_data.geometry import (
+    OrientedBox,
+    invert_transform,
+    make_transform,
+    rotation_angle_deg,
+    transform_points,
+)
 from p2p_data.sim.gripper import FINGER_HALF, FINGER_Z, MAX_OPENING, PALM_HALF, PALM_Z
 from p2p_models.object.shell import Shell, border_points
 
@@ -149,14 +160,34 @@ def _box_hits_hull(T: np.ndarray, lo: np.ndarray, hi: np.ndarray, hull: _Hull) -
     return not np.any(outside.all(axis=0))
 
 
+def _boxes_overlap(T: np.ndarray, lo: np.ndarray, hi: np.ndarray, box: OrientedBox) -> bool:
+    """Whether the box [lo, hi] (in frame T) meets ``box``: separating axes, all 15 (each
+    box's three and their nine cross products), so exact for two boxes."""
+    Ra, Rb = T[:3, :3], box.T_world_box[:3, :3]
+    ha, hb = (hi - lo) / 2, box.half_extents
+    gap = box.T_world_box[:3, 3] - (T[:3, :3] @ ((lo + hi) / 2) + T[:3, 3])
+    axes = [*Ra.T, *Rb.T] + [np.cross(a, b) for a in Ra.T for b in Rb.T]
+    for n in axes:
+        if n @ n < 1e-12:  # parallel edges: covered by the face axes
+            continue
+        if abs(gap @ n) > np.abs(Ra.T @ n) @ ha + np.abs(Rb.T @ n) @ hb:
+            return False
+    return True
+
+
 def _collides(T: np.ndarray, width_open: float, hull: _Hull, support_z: float,
-              cfg: GraspConfig) -> bool:
+              cfg: GraspConfig, support: OrientedBox | None = None) -> bool:
     """Fingers or palm, at the grasp or over the approach, meet the object's hull or come
-    within ``table_clearance`` of the support."""
+    within ``table_clearance`` of the support (the solid ``support`` where known, else the
+    plane at ``support_z``)."""
     back = np.array([0.0, 0.0, cfg.approach])
     for centre, half in _boxes(width_open):
         if _box_hits_hull(T, centre - half - back, centre + half, hull):  # swept box
             return True
+        if support is not None:
+            if _boxes_overlap(T, centre - half - back, centre + half, support):
+                return True
+            continue
         corners = centre + _UNIT_CORNERS * half
         for shifted in (corners, corners - back):  # at the grasp, at the approach's start
             if transform_points(T, shifted)[:, 2].min() < support_z + cfg.table_clearance:
@@ -199,12 +230,16 @@ def _diverse(grasps: list[Grasp], cfg: GraspConfig) -> list[Grasp]:
 
 
 def sample_grasps(shell: Shell, support_z: float, rng: np.random.Generator,
-                  cfg: GraspConfig | None = None) -> list[Grasp]:
+                  cfg: GraspConfig | None = None, support: OrientedBox | None = None
+                  ) -> list[Grasp]:
     """Up to ``cfg.k`` diverse, collision-checked antipodal grasps on ``shell``, best first
-    (module docstring); ``support_z`` the support's height (m, world)."""
+    (module docstring); ``support_z`` the support's height (m, world), ``support`` its solid
+    where known (world; its top at ``support_z``)."""
     cfg = cfg or GraspConfig()
     cloud, normals = shell_cloud(shell)
     hull = _Hull.of(cloud, cfg.hull_margin)
+    solid = None if support is None else OrientedBox(
+        support.T_world_box, support.half_extents + cfg.table_clearance)
     centroid = cloud.mean(axis=0)
     cos_cone = np.cos(cfg.cone_scale * np.arctan(cfg.friction))
     grasps = []
@@ -221,7 +256,7 @@ def sample_grasps(shell: Shell, support_z: float, rng: np.random.Generator,
         for R in _frames(y, cfg.rotations):
             for depth in (0.0, 0.006):
                 T = make_transform(R, mid - depth * R[:, 2])
-                if not _collides(T, w_open, hull, support_z, cfg):
+                if not _collides(T, w_open, hull, support_z, cfg, solid):
                     grasps.append(Grasp(T, np.stack([cloud[i], cloud[j]]), width,
                                         _score(R, normals[i], normals[j], mid, centroid)))
                     break

@@ -226,7 +226,8 @@ class Candidates:
 def pick_candidates(shell: Shell, inp: AgentInput, cfg: CandidateConfig,
                     rng: np.random.Generator) -> list[Grasp]:
     """The picks of the scene's end effector on ``shell`` (module docstring, step 2)."""
-    samplers = {"parallel-jaw": lambda: sample_grasps(shell, inp.support_z, rng, cfg.grasps),
+    samplers = {"parallel-jaw": lambda: sample_grasps(shell, inp.support_z, rng, cfg.grasps,
+                                                         inp.support_box),
                 "suction": lambda: sample_suction_grasps(shell, inp.support_z, rng,
                                                          cfg.suction)}
     if inp.end_effector not in samplers:

@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from p2p_bench.methods.rollout import (
+    _first_seated,
     admissible,
     decide,
     placement_at,
@@ -103,11 +104,20 @@ def test_region_pixels_are_the_placements_that_put_the_object_in_the_region(
     greedy = ranked_distinct(model, c, ok, 100, 6, px)  # at whole pixels: all still admitted
     assert greedy and all(ok(p) for p in greedy) and all(p.uv in {q.uv for q in ranked}
                                                          for p in greedy)
-    # evaluation's choice too: with the region, one that it admits
+    # evaluation's choice too: with the region, one that it admits, also once seated (an
+    # untrained model's best can all lie where seating slides the object out: then none)
     chosen, explored, _ = decide(model, c, workspace, np.random.default_rng(0),
                                  region=inp.target_region)
-    assert chosen is not None and not explored and ok(chosen)
-    assert ok(seat(chosen, c, CLEARANCE, c.press))  # and still once seated, as attempted
+    assert not explored
+    assert chosen is None or (ok(chosen) and ok(seat(chosen, c, CLEARANCE, c.press)))
+    # the seated check itself, over admitted placements in a random order: the first
+    # that stays in the region once seated, and None where none does
+    order = [placement_at(c, int(v), int(g), (int(u), int(y)))
+             for v, g, y, u in admitted[rng.choice(len(admitted), 60)]]
+    stays = [ok(seat(p, c, CLEARANCE, c.press)) for p in order]
+    assert 0 < sum(stays) < len(stays)
+    assert _first_seated(order, c, ok) is order[stays.index(True)]
+    assert _first_seated([p for p, s in zip(order, stays, strict=True) if not s], c, ok) is None
 
 
 def test_greedy_placements_are_ranked_admissible_and_apart(shelf_candidates):

@@ -9,7 +9,8 @@ from p2p_data.seeding import episode_seed
 from p2p_data.sim.attempt import Attempt, place_pose_for
 from p2p_data.sim.gripper import insertion_rotation
 from p2p_data.sim.world import SimEnv
-from p2p_data.tasks import observe, run_attempt
+from p2p_data.tasks import get_task, observe, run_attempt
+from p2p_data.tasks.agent_input import from_scene
 from p2p_data.tasks.explorer import ExplorerConfig, explore, feasible_grasps
 from p2p_data.tasks.shelf_scene import ShelfTaskConfig, build_shelf_scene
 
@@ -56,6 +57,21 @@ def test_world_frame_and_limited_ball(scene):
     inside = ball.contains(corners)
     assert inside.any() and not inside.all()  # the ball covers only part of the shelf
     assert ball.contains(scene.T_world_target0[:3, 3][None])[0]  # and the table
+
+
+def test_the_agents_support_box_is_the_simulated_table(scene):
+    """The task's known support (what the agent's grasps keep out of) is the table body
+    the scene simulates: the same box, its top at ``support_z``."""
+    spec = get_task("shelf")
+    table = next(r for r in scene.records if r.kind == "table")
+    box = spec.support_box
+    assert np.allclose(box.T_world_box[:3, 3], np.add(table.position, table.centre))
+    assert np.allclose(box.half_extents, table.half_extents)
+    assert np.allclose(box.T_world_box[:3, :3], np.eye(3))
+    assert np.allclose(table.quat_xyzw, (0, 0, 0, 1))
+    assert box.T_world_box[2, 3] + box.half_extents[2] == pytest.approx(spec.support_z)
+    assert get_task("block-insertion").support_box is None
+    assert from_scene(scene, "shelf").support_box is box
 
 
 def test_train_scene_contents(scene):

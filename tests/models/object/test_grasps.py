@@ -3,11 +3,12 @@
 import numpy as np
 import pytest
 import trimesh
+from scipy.optimize import linprog
 
 from p2p_data.camera import Intrinsics, look_at
-from p2p_data.geometry import invert_transform, make_transform, rotation_angle_deg
+from p2p_data.geometry import OrientedBox, invert_transform, make_transform, rotation_angle_deg
 from p2p_data.sim.gripper import MAX_OPENING
-from p2p_models.object.grasps import GraspConfig, sample_grasps
+from p2p_models.object.grasps import GraspConfig, _boxes, _boxes_overlap, sample_grasps
 from p2p_models.object.shell import render_shell
 
 HALF = np.array([0.03, 0.02, 0.05])  # a 6 x 4 x 10 cm box standing on the floor
@@ -65,6 +66,59 @@ def test_a_box_wider_than_the_opening_has_no_grasp():
         make_transform(translation=(0.1, 0.0, 0.015)))
     shell = render_shell(wide, INTR, CAM)
     assert sample_grasps(shell, 0.0, np.random.default_rng(0)) == []
+
+
+def _overlap_by_lp(T: np.ndarray, half: np.ndarray, box: OrientedBox) -> bool:
+    """Two boxes meet where one point satisfies both's face inequalities (a linear
+    programme: an independent, exact answer)."""
+    rows, rhs = [], []
+    for T_b, h in ((T, half), (box.T_world_box, box.half_extents)):
+        for k in range(3):
+            n = T_b[:3, k]
+            c = n @ T_b[:3, 3]
+            rows += [n, -n]
+            rhs += [c + h[k], -(c - h[k])]
+    res = linprog(np.zeros(3), A_ub=np.array(rows), b_ub=np.array(rhs), bounds=[(None, None)] * 3)
+    return res.status == 0
+
+
+def test_boxes_overlap_is_exact_for_two_boxes():
+    """Against a linear programme on 400 random bars about a box's edges and corners (the
+    face axes alone would call a skew bar just past an edge a hit)."""
+    rng = np.random.default_rng(0)
+    box = OrientedBox(make_transform(trimesh.transformations.random_rotation_matrix(
+        rng.random(3))[:3, :3], (0.1, -0.2, 0.3)), np.array([0.1, 0.06, 0.04]))
+    got, want = [], []
+    for _ in range(400):
+        R = trimesh.transformations.random_rotation_matrix(rng.random(3))[:3, :3]
+        corner = box.corners()[rng.integers(8)]
+        T = make_transform(R, corner + rng.normal(0, 0.02, 3))
+        half = np.array([0.05, 0.004, 0.004]) * rng.uniform(0.5, 1.5, 3)
+        got.append(_boxes_overlap(T, -half, half, box))
+        want.append(_overlap_by_lp(T, half, box))
+    assert got == want
+    assert 50 < sum(want) < 350  # both answers are exercised
+
+
+def test_a_slab_over_the_supports_edge_is_grasped_under_its_rim():
+    """12 x 12 x 3 cm: no pair across it fits the jaws, so only a finger under it will do,
+    where it overhangs the support's edge (x > 0.12); on a support without end, none."""
+    slab = trimesh.creation.box((0.12, 0.12, 0.03)).apply_transform(
+        make_transform(translation=(0.1, 0.0, 0.015)))
+    support = OrientedBox(make_transform(translation=(-0.04, 0.0, -0.15)),
+                          np.array([0.16, 0.3, 0.15]))  # top at z = 0, edge at x = 0.12
+    shell = render_shell(slab, INTR, CAM)
+    assert sample_grasps(shell, 0.0, np.random.default_rng(0)) == []
+    grasps = sample_grasps(shell, 0.0, np.random.default_rng(0), support=support)
+    assert len(grasps) >= 3
+    cfg = GraspConfig()
+    for g in grasps:
+        assert abs(g.T_world_G[2, 1]) > np.cos(np.radians(25))  # closing across the slab
+        assert g.contacts[:, 0].min() > 0.12  # on the overhang
+        grown = OrientedBox(support.T_world_box, support.half_extents + cfg.table_clearance)
+        w_open = min(MAX_OPENING, g.width + 2 * cfg.clearance)
+        assert not any(_boxes_overlap(g.T_world_G, c - h, c + h, grown)
+                       for c, h in _boxes(w_open))
 
 
 def test_shell_grasps_lift_objects_in_the_simulator():
