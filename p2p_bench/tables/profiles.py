@@ -117,7 +117,7 @@ PROFILES = {
                      transporter_augment=False, shelf_rounds=1, shelf_episodes=1,
                      shelf_attempts=3, shelf_round_steps=2, shell_objects=2, shell_views=1,
                      shell_steps=2),
-    "cpu": Profile("cpu", test_episodes=100, pick2place_steps=3000, shelf_rounds=8),
+    "cpu": Profile("cpu", test_episodes=100, pick2place_steps=3000, shelf_rounds=11),
     "paper": Profile("paper", test_episodes=100, pick2place_steps=4000,
                      gt_state_steps=20000, transporter_steps=20000, shelf_rounds=10,
                      shelf_episodes=100, shelf_round_steps=3000),

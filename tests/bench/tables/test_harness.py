@@ -247,3 +247,16 @@ def test_hours_are_refused_on_a_cluster(tmp_path, capsys):
                        str(tmp_path / "r"), "--scheduler", "tcp://127.0.0.1:9", "--hours",
                        "1"]) == 2
     assert "--hours bounds a local run" in capsys.readouterr().err
+
+
+def test_the_committed_cpu_rounds_are_the_cpu_profile_s():
+    """``p2p-bench run --table shelf --profile cpu --runs results/cpu`` resumes the committed
+    rounds (the same trials settings and shell UNet, as many rounds), never refuses them."""
+    from p2p_bench.methods.trials import _data_settings, _saved
+
+    root = Path(__file__).resolve().parents[3] / "results" / "cpu"
+    saved = json.loads((root / "trials" / "shelf" / "trials.json").read_text())
+    cfg = PROFILES["cpu"].trials_config("shelf", root / "checkpoints" / "shell_unet-fill70.pt")
+    assert _data_settings(saved) == _data_settings(_saved(cfg))
+    assert saved["rounds"] == cfg.rounds
+    assert json.loads((root / "run.json").read_text())["profile"]["shelf_rounds"] == cfg.rounds
