@@ -54,8 +54,8 @@ class ShelfPlacing(Task):
     support_box = OrientedBox(make_transform(translation=(*TABLE_CENTRE, TABLE_HALF[2])),
                               np.array(TABLE_HALF))
     """The side table: a wide object can overhang its edge, and be grasped under its rim
-    there (as the planner does: 5 of the first 20 test scenes' objects, plates and bowls
-    wider than the jaws open, offer no other grasp)."""
+    there (as the planner does: 5 of the first 20 test scenes' objects, wide and flat, offer
+    no other grasp within the jaws' opening)."""
     seat_gap = 0.008
     """Half a voxel (4 mm) and 4 mm of reconstruction error: the object is released 13 mm
     short of the board or wall it would touch, and falls that far."""
