@@ -31,8 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     ru.add_argument("--seeds", type=int, nargs="+", help="training seeds (default: the "
                     "profile's)")
     ru.add_argument("--runs", type=Path, help="runs folder (default: runs/<profile>)")
-    ru.add_argument("--hours", type=float, help="start no new stage after this many hours; "
-                    "rerun the same command to continue")
+    ru.add_argument("--hours", type=float, help="start no new stage or test episode after "
+                    "this many hours; rerun the same command to continue (an evaluation "
+                    "resumes after its last finished episode)")
     add_test_objects(ru)
     ru.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="run each cell (training, then its evaluations) as one task on this "

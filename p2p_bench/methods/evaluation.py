@@ -18,6 +18,14 @@ either), empty elsewhere. Rows go to a CSV, with the run's config beside it
 (``.json``: the config, and the SHA-256 of the checkpoint and of the shell UNet decided
 with, so a row names the bytes it came from whatever path they are at later), and the
 summary gives the success rate with its 95% Wilson interval.
+
+A long evaluation resumes: each finished episode's row is appended to a journal beside the
+output (:func:`journal_path`, one JSON line each after a first line naming the run: its
+config and the SHA-256 of the checkpoint and shell), and a rerun with the same run takes
+those rows and runs only the episodes after them (each episode's scene and policy draws
+come from its own seed, so the rows are those of an uninterrupted run but for
+``decision_s``). A journal of another run is set aside (renamed ``.stale``), never pooled.
+The journal is removed once the CSV is written; the config records how many rows it gave.
 """
 
 from __future__ import annotations
@@ -25,6 +33,8 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -102,17 +112,27 @@ def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
-def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool = True
-             ) -> list[dict[str, Any]]:
-    """Run every test episode (module docstring); rows written to ``out`` (CSV)."""
+def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool = True,
+             stop_at: float | None = None) -> list[dict[str, Any]] | None:
+    """Run every test episode (module docstring); rows written to ``out`` (CSV), resuming
+    from ``out``'s journal where a run of the same config and files was cut off.
+    ``stop_at``: a :func:`time.monotonic` time after which no episode is started; None
+    (nothing written but the journal) when that left episodes to run."""
     decider, ckpt = get_method(cfg.method).decider(
         cfg.task, checkpoint, Path(cfg.shell_checkpoint) if cfg.shell_checkpoint else None)
     gen = cfg.gen_config()
     task_cfg = gen.task_config()
-    lib, rows = gen.task_spec.library(task_cfg) or ObjectLibrary("hull"), []
-    bar = tqdm(range(cfg.episodes), desc=f"evaluate {cfg.task} {gen.setting}", unit="ep",
-               disable=not progress)
+    lib = gen.task_spec.library(task_cfg) or ObjectLibrary("hull")
+    run = {"eval": to_dict(cfg), "checkpoint_sha256": _sha(checkpoint),
+           "shell_sha256": _sha(cfg.shell_checkpoint)}
+    journal = Journal(journal_path(Path(out)), run)
+    rows = journal.rows[:cfg.episodes]
+    bar = tqdm(range(len(rows), cfg.episodes), desc=f"evaluate {cfg.task} {gen.setting}",
+               unit="ep", disable=not progress, initial=len(rows), total=cfg.episodes)
     for i in bar:
+        if stop_at is not None and time.monotonic() > stop_at:
+            bar.close()
+            return None
         seed = episode_seed(cfg.seed, cfg.task, cfg.split, i)
         r = rollout(decider, cfg.task, task_cfg, seed, lib)
         details = r.outcome.details if r.outcome is not None else {}
@@ -122,15 +142,50 @@ def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool
                      "episode_seed": seed, "success": int(r.success), "reason": r.reason,
                      "decision_s": round(r.decision_s, 3),
                      **{k: "" if k not in details else int(details[k]) for k in CRITERIA}})
+        journal.append(rows[-1])
         bar.set_postfix(success=f"{sum(x['success'] for x in rows)}/{len(rows)}")
-    write_rows(out, rows, {"eval": to_dict(cfg),
+    write_rows(out, rows, {"eval": run["eval"],
                            "checkpoint": None if checkpoint is None else str(checkpoint),
-                           "checkpoint_sha256": _sha(checkpoint),
-                           "shell_sha256": _sha(cfg.shell_checkpoint),
+                           "checkpoint_sha256": run["checkpoint_sha256"],
+                           "shell_sha256": run["shell_sha256"],
                            "candidates": ckpt.get("candidates",
                                                   to_dict(CandidateConfig.for_task(cfg.task))),
-                           "package_version": package_version()})
+                           "package_version": package_version(),
+                           "resumed_episodes": min(len(journal.rows), cfg.episodes)})
+    journal.path.unlink(missing_ok=True)
     return rows
+
+
+def journal_path(out: Path) -> Path:
+    """The journal of an evaluation into ``out`` (module docstring)."""
+    return out.with_name(out.name + ".episodes.jsonl")
+
+
+class Journal:
+    """An evaluation's finished rows, one JSON line each, after a line naming the run
+    (module docstring); ``rows``: those a cut-off run of the same ``run`` left."""
+
+    def __init__(self, path: Path, run: dict[str, Any]) -> None:
+        self.path, self.rows = path, []
+        run = json.loads(json.dumps(run))  # as read back: tuples are lists
+        if path.exists():
+            lines = path.read_text().splitlines()
+            if lines and json.loads(lines[0]) == run:
+                # a line cut off mid-write (the run killed there) is not a row
+                self.rows = [json.loads(x) for x in lines[1:] if x.endswith("}")]
+            else:
+                os.replace(path, path.with_name(path.name + ".stale"))
+        if not self.rows:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(run) + "\n")
+        elif not lines[-1].endswith("}"):
+            path.write_text("\n".join([lines[0], *map(json.dumps, self.rows)]) + "\n")
+
+    def append(self, row: dict[str, Any]) -> None:
+        with open(self.path, "a") as f:
+            f.write(json.dumps(row) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
 
 
 def _sha(path: Path | str | None) -> str | None:

@@ -69,8 +69,8 @@ CHOSEN = "chosen"
 next ranked placement)."""
 ROUNDS_CSV = "rounds.csv"
 ROUND_COLUMNS = ("round", "scenes", "attempts", "successes", "strict_successes",
-                 "positive_rate", "greedy_attempts", "greedy_successes", "first_choice",
-                 "total_successes", "policy", "checkpoint")
+                 "solved_scenes", "positive_rate", "greedy_attempts", "greedy_successes",
+                 "first_choice", "total_successes", "policy", "checkpoint")
 
 
 def round_seed(seed: int, r: int) -> int:
@@ -280,15 +280,18 @@ def round_stores(out: Path, rounds: int) -> tuple[Path, ...]:
 
 def store_counts(store_path: Path) -> dict[str, int | None]:
     """Scenes, attempts, successes and strict successes stored in a trials store (strict:
-    each attempt's recorded ``strict_success``, :mod:`p2p_data.tasks.shelf_scene`); of the
+    each attempt's recorded ``strict_success``, :mod:`p2p_data.tasks.shelf_scene`);
+    ``solved_scenes``, the scenes some attempt succeeded in (a floor under the ceiling of
+    the policy's own candidates: what choosing among these attempts by their outcome would
+    give); of the
     attempts the model chose (:data:`CHOSEN` ``greedy``), how many and how many succeeded,
     and ``first_choice``: the scenes whose first greedy attempt (the model's own choice, as
     in evaluation) succeeded, out of ``greedy_scenes``. Those three are None for a store
     whose attempts do not record what chose them (written before they did)."""
     store = open_store(store_path, mode="r")
     counts: dict[str, int | None] = dict.fromkeys(
-        ("scenes", "attempts", "successes", "strict_successes", "greedy_attempts",
-         "greedy_successes", "first_choice", "greedy_scenes"), 0)
+        ("scenes", "attempts", "successes", "strict_successes", "solved_scenes",
+         "greedy_attempts", "greedy_successes", "first_choice", "greedy_scenes"), 0)
     recorded = True
     for i, entry in sorted(committed_episodes(store).items()):
         a = read_arrays(store, i, ["attempts/reward", "attempts/reason"])
@@ -298,6 +301,7 @@ def store_counts(store_path: Path) -> dict[str, int | None]:
         counts["attempts"] += int(used.sum())
         counts["successes"] += int((a["attempts/reward"][used] == 1).sum())
         counts["strict_successes"] += sum(1 for d in details if d.get("strict_success"))
+        counts["solved_scenes"] += int((a["attempts/reward"][used] == 1).any())
         recorded &= all(CHOSEN in d for d in details)
         rewards = a["attempts/reward"][used]
         greedy = [int(r) == 1 for d, r in zip(details, rewards, strict=True)
@@ -379,8 +383,8 @@ def _row(r: int, counts: dict[str, int | None], total: int, policy: str, ckpt: s
     first = ("" if counts["first_choice"] is None
              else f"{counts['first_choice']}/{counts['greedy_scenes']}")
     return {"round": r, **{k: counts[k] for k in ("scenes", "attempts", "successes",
-                                                   "strict_successes", "greedy_attempts",
-                                                   "greedy_successes")},
+                                                   "strict_successes", "solved_scenes",
+                                                   "greedy_attempts", "greedy_successes")},
             "positive_rate": round(counts["successes"] / max(1, counts["attempts"]), 4),
             "first_choice": first, "total_successes": total, "policy": policy,
             "checkpoint": ckpt}

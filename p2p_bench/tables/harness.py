@@ -33,8 +33,10 @@ evaluates them first, on the same test episodes, where the task allows them
 
 Caching: a finished evaluation's CSV appears only when complete (written aside, then
 renamed), and a checkpoint likewise; a rerun skips both, so a killed run resumes at the
-stage it was in. ``hours`` stops starting new stages after that long, so a long profile
-spans several bounded runs. Training data: see :mod:`p2p_bench.tables.profiles`.
+stage it was in, and an evaluation cut off resumes after its last finished episode (its
+journal, :mod:`p2p_bench.methods.evaluation`). ``hours`` starts no stage and no test episode
+after that long (a training stage runs to its end), so a long profile spans several bounded
+runs. Training data: see :mod:`p2p_bench.tables.profiles`.
 """
 
 from __future__ import annotations
@@ -233,15 +235,19 @@ def train_cell(cell: TrainCell, stores: tuple[Path, ...], profile: Profile, out:
 
 def evaluate_cell(cell: TrainCell, setting: str, ckpt: Path, profile: Profile, out: Path,
                   progress: bool, objects: TestObjects = TestObjects(),
-                  shell: Path | None = None) -> None:
+                  shell: Path | None = None, stop_at: float | None = None) -> bool:
     """Evaluate one checkpoint on one setting's test episodes into ``out`` (aside, renamed);
-    ``shell``: the learned shell's UNet, for a method that decides on it."""
+    ``shell``: the learned shell's UNet, for a method that decides on it. False where
+    ``stop_at`` (:func:`time.monotonic`) came first: the finished episodes wait in the
+    evaluation's journal for the next run (:mod:`p2p_bench.methods.evaluation`)."""
     part = out.with_suffix(".part")
     cfg = EvalConfig(task=cell.table, setting=setting, episodes=profile.test_episodes,
                      method=cell.method, test_set=objects.test_set, ycb_root=objects.ycb_root,
                      shell_checkpoint=str(shell) if shell else "")
-    evaluate(cfg, ckpt, part, progress)
+    if evaluate(cfg, ckpt, part, progress, stop_at) is None:
+        return False
     os.replace(part, out)
+    return True
 
 
 def skip_unplanned(runs: Path, table: str, profile: Profile, methods: tuple[str, ...]) -> None:
@@ -304,12 +310,15 @@ def _train_or_skip(cell: TrainCell, stores: tuple[Path, ...], profile: Profile, 
 
 
 def _evaluate_setting(cell: TrainCell, setting: str, profile: Profile, runs: Path,
-                      progress: bool, objects: TestObjects) -> None:
+                      progress: bool, objects: TestObjects, stop_at: float | None = None
+                      ) -> bool:
     shell = shell_path(runs, cell.table) if needs_shell([cell]) else None
-    evaluate_cell(cell, setting, checkpoint_path(runs, cell), profile,
-                  rows_path(runs, cell, setting), progress, objects, shell)
+    if not evaluate_cell(cell, setting, checkpoint_path(runs, cell), profile,
+                         rows_path(runs, cell, setting), progress, objects, shell, stop_at):
+        return False
     # an earlier run's reason for this cell's emptiness no longer holds
     skip_path(runs, cell.table, cell.method, cell.column(setting)).unlink(missing_ok=True)
+    return True
 
 
 def run_cell(cell: TrainCell, stores: tuple[Path, ...], profile: Profile, runs: Path,
@@ -377,13 +386,13 @@ def ladder_rows_path(runs: Path, table: str, method: str, setting: str) -> Path:
 
 
 def run_ladder(table: str, profile: Profile, runs: Path, objects: TestObjects,
-               progress: bool, say: Callable[[str], None], hours: float | None = None
+               progress: bool, say: Callable[[str], None], stop_at: float | None = None
                ) -> dict[str, int]:
     """The ladder's rows (``oracle``, ``oracle-choice``: nothing to train) on every setting's
     test episodes, where the task allows them; a skip reason where it does not. None is
-    started after ``hours`` (those are counted ``left``)."""
+    started, and no test episode, after ``stop_at`` (:func:`time.monotonic`; those
+    evaluations are counted ``left``)."""
     counts = {"run": 0, "cached": 0, "skipped": 0, "left": 0}
-    start = time.perf_counter()
     for method in LADDER:
         try:
             get_method(method).check_task(table)
@@ -397,14 +406,17 @@ def run_ladder(table: str, profile: Profile, runs: Path, objects: TestObjects,
             if out.exists():
                 counts["cached"] += 1
                 continue
-            if hours is not None and time.perf_counter() - start > 3600 * hours:
+            if stop_at is not None and time.monotonic() > stop_at:
                 counts["left"] += 1
                 continue
             say(f"ladder: {method} on {table} {setting}")
             part = out.with_suffix(".part")
-            evaluate(EvalConfig(task=table, setting=setting, episodes=profile.test_episodes,
-                                method=method, test_set=objects.test_set,
-                                ycb_root=objects.ycb_root), None, part, progress)
+            if evaluate(EvalConfig(task=table, setting=setting, episodes=profile.test_episodes,
+                                   method=method, test_set=objects.test_set,
+                                   ycb_root=objects.ycb_root), None, part, progress,
+                        stop_at) is None:
+                counts["left"] += 1
+                continue
             os.replace(part, out)
             counts["run"] += 1
     return counts
@@ -445,7 +457,8 @@ def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...]
     todo = [c for c in cells if not all(rows_path(runs, c, s).exists() for s in settings)]
     counts = {"run": 0, "cached": sum(len(settings) for c in cells if c not in todo),
               "skipped": 0, "left": 0}
-    for key, n in run_ladder(table, profile, runs, objects, progress, say, hours).items():
+    stop_at = None if hours is None else time.monotonic() + 3600 * hours
+    for key, n in run_ladder(table, profile, runs, objects, progress, say, stop_at).items():
         counts[key] += n
     if not todo:
         return counts
@@ -455,20 +468,21 @@ def run_table(table: str, profile: Profile, runs: Path, methods: tuple[str, ...]
     if scheduler:
         return _on_cluster(scheduler, todo, tuple(s.absolute() for s in stores), profile,
                            runs.absolute(), objects, say, counts)
-    return _locally(todo, stores, profile, runs, objects, hours, progress, say, counts)
+    return _locally(todo, stores, profile, runs, objects, stop_at, progress, say, counts)
 
 
 def _locally(todo: list[TrainCell], stores: tuple[Path, ...], profile: Profile, runs: Path,
-             objects: TestObjects, hours: float | None, progress: bool,
+             objects: TestObjects, stop_at: float | None, progress: bool,
              say: Callable[[str], None], counts: dict[str, int]) -> dict[str, int]:
-    """Every stage of ``todo`` here, one at a time, none started after ``hours``."""
+    """Every stage of ``todo`` here, one at a time, none started (and no test episode)
+    after ``stop_at`` (:func:`time.monotonic`)."""
     table, settings = todo[0].table, _settings(todo[0].table)
     bar = Progress(total=sum((not checkpoint_path(runs, c).exists())
                              + sum(not rows_path(runs, c, s).exists() for s in settings)
                              for c in todo), say=say, start=time.perf_counter())
 
     def over() -> bool:
-        return hours is not None and time.perf_counter() - bar.start > 3600 * hours
+        return stop_at is not None and time.monotonic() > stop_at
 
     for cell in todo:
         ckpt, outs = checkpoint_path(runs, cell), [rows_path(runs, cell, s) for s in settings]
@@ -489,7 +503,11 @@ def _locally(todo: list[TrainCell], stores: tuple[Path, ...], profile: Profile, 
             else:
                 bar.stage(f"evaluate {cell.name} on {table} {s}, {profile.test_episodes} "
                           f"episodes")
-                _evaluate_setting(cell, s, profile, runs, progress, objects)
+                if not _evaluate_setting(cell, s, profile, runs, progress, objects, stop_at):
+                    say(f"{cell.name} on {table} {s}: --hours reached; its finished "
+                        f"episodes wait in its journal for the next run")
+                    counts["left"] += 1
+                    continue
                 bar.worked += 1
                 counts["run"] += 1
     return counts

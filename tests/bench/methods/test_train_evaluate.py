@@ -442,3 +442,44 @@ def test_a_refit_of_an_earlier_search_trains_afresh_for_its_best_step_count(
                        str(demos), "--refit-of", str(search), "--out",
                        str(tmp_path / "g.pt")]) == 2
     assert "drop --refit-of" in capsys.readouterr().err
+
+
+def test_a_cut_off_evaluation_resumes_after_its_last_finished_episode(tmp_path, monkeypatch):
+    import p2p_bench.methods.evaluation as ev
+
+    cfg, out = ev.EvalConfig(method="oracle", setting="id", episodes=3), tmp_path / "rows.csv"
+    whole = ev.evaluate(cfg, None, tmp_path / "whole.csv", progress=False)
+    assert not ev.journal_path(tmp_path / "whole.csv").exists()  # removed once written
+    real, seeds = ev.rollout, []
+
+    def cut_after_two(decider, task, task_cfg, seed, lib):
+        if len(seeds) == 2:
+            raise KeyboardInterrupt
+        seeds.append(seed)
+        return real(decider, task, task_cfg, seed, lib)
+
+    monkeypatch.setattr(ev, "rollout", cut_after_two)
+    with pytest.raises(KeyboardInterrupt):
+        ev.evaluate(cfg, None, out, progress=False)
+    assert not out.exists() and len(ev.journal_path(out).read_text().splitlines()) == 3
+    with open(ev.journal_path(out), "a") as f:
+        f.write('{"method": "ora')  # a line cut off mid-write is not a row
+    seeds.clear()
+    monkeypatch.setattr(ev, "rollout", lambda *a: seeds.append(a[3]) or real(*a))
+    rows = ev.evaluate(cfg, None, out, progress=False)
+    assert seeds == [whole[2]["episode_seed"]]  # only the episode the cut run had not run
+
+    def strip(rs):
+        return [{k: v for k, v in r.items() if k != "decision_s"} for r in rs]
+
+    assert strip(rows) == strip(whole)
+    written = list(csv.DictReader(out.open()))
+    assert [(r["episode_seed"], r["success"]) for r in written] == [
+        (str(r["episode_seed"]), str(r["success"])) for r in whole]
+    assert json.loads(out.with_suffix(".json").read_text())["resumed_episodes"] == 2
+    # a journal of another run (here: other episodes) is set aside, not pooled
+    ev.journal_path(out).write_text(json.dumps({"eval": "another run"}) + "\n"
+                                    + json.dumps(whole[0]) + "\n")
+    seeds.clear()
+    ev.evaluate(cfg, None, out, progress=False)
+    assert len(seeds) == 3 and ev.journal_path(out).with_suffix(".jsonl.stale").exists()

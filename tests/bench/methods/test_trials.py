@@ -147,6 +147,7 @@ def test_a_policy_store_records_its_source_and_counts_its_successes(tmp_path):
     counts = store_counts(out)
     assert counts["attempts"] == 3 and counts["successes"] == int(a["attempts/reward"].sum())
     assert counts["strict_successes"] <= counts["successes"]
+    assert counts["solved_scenes"] == int(a["attempts/reward"].max() == 1)  # its one scene
     assert all(d["details"][CHOSEN] == "explore" for d in details)  # no model: random
     assert (counts["greedy_attempts"], counts["greedy_scenes"], counts["first_choice"]) == \
         (0, 0, 0)
@@ -201,8 +202,8 @@ def test_a_trials_run_is_the_same_wherever_its_shell_unet_lies_but_not_with_anot
 
 def test_a_round_row_leaves_blank_what_its_store_did_not_record():
     counts = {"scenes": 2, "attempts": 10, "successes": 3, "strict_successes": 2,
-              "greedy_attempts": None, "greedy_successes": None, "first_choice": None,
-              "greedy_scenes": None}
+              "solved_scenes": 1, "greedy_attempts": None, "greedy_successes": None,
+              "first_choice": None, "greedy_scenes": None}
     row = _row(1, counts, 5, "p", "c")
     assert row["first_choice"] == "" and row["greedy_attempts"] is None
     assert row["positive_rate"] == 0.3 and set(row) == set(ROUND_COLUMNS)

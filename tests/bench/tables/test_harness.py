@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from p2p_bench.cli.main import main as bench_main
+from p2p_bench.methods.evaluation import journal_path
 from p2p_bench.methods.trainer import loss_log_path, read_loss_log
 from p2p_bench.tables.harness import (
     TrainCell,
@@ -145,6 +146,39 @@ def test_an_hours_budget_leaves_stages_for_a_later_run(tmp_path):
                   hours=1e-9, progress=False)
     assert c == {"run": 0, "cached": 0, "skipped": 0, "left": 2 + 4}  # + the ladder's
     assert not list((tmp_path / "rows").rglob("*.csv"))
+
+
+def test_an_evaluation_cut_off_by_the_hours_resumes_in_the_next_run(tmp_path, monkeypatch):
+    from dataclasses import replace
+    from types import SimpleNamespace
+
+    import p2p_bench.methods.evaluation as ev
+    import p2p_bench.tables.harness as harness
+
+    clock, seeds, real = [0.0], [], ev.rollout
+    fake = SimpleNamespace(monotonic=lambda: clock[0], perf_counter=lambda: clock[0])
+    monkeypatch.setattr(ev, "time", fake)
+    monkeypatch.setattr(harness, "time", fake)
+
+    def one_second_each(decider, task, task_cfg, seed, lib):
+        clock[0] += 1
+        seeds.append(seed)
+        return real(decider, task, task_cfg, seed, lib)
+
+    monkeypatch.setattr(ev, "rollout", one_second_each)
+    profile, say = replace(PROFILES["smoke"], test_episodes=2), lambda line: None
+    c = harness.run_ladder("block-insertion", profile, tmp_path, harness.TestObjects(), False, say,
+                           stop_at=0.5)  # the first episode starts at 0, the second at 1
+    assert c == {"run": 0, "cached": 0, "skipped": 0, "left": 4} and len(seeds) == 1
+    out = harness.ladder_rows_path(tmp_path, "block-insertion", "oracle", "id")
+    assert not out.exists() and len(journal_path(out.with_suffix(".part")).read_text()
+                                     .splitlines()) == 2  # its run, its one finished row
+    seeds.clear()
+    c = harness.run_ladder("block-insertion", profile, tmp_path, harness.TestObjects(), False, say)
+    assert c["run"] == 4 and len(seeds) == 1 + 3 * 2  # oracle id ran its second episode only
+    assert seeds[0] == episode_seed(0, "block-insertion", "test", 1)
+    assert json.loads(out.with_suffix(".json").read_text())["resumed_episodes"] == 1
+    assert [r[5] for r in _csv(out)[1:]] == ["0", "1"]  # the episode column
 
 
 def test_shelf_smoke_run_and_report_fills_table2(shelf_runs, capsys):
