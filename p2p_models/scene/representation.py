@@ -11,8 +11,8 @@ Backends:
 * :class:`OracleScene`: re-renders the simulator's world (a :class:`p2p_data.sim.world.Snapshot`):
   the upper bound, and the "direct rendering" the paper contrasts with NeRF;
 * :class:`TSDFScene`: fuses the captures' depth into open3d's ``t.geometry.VoxelBlockGrid``
-  and ray-casts it, passing only the grid's active blocks (passing every key of the hash map
-  can hang in open3d 0.20); the default on the CPU.
+  and casts rays on its zero-level mesh (open3d's ``RaycastingScene``; the grid's own
+  ``ray_cast`` depends on the casts before it, see the class); the default on the CPU.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import Protocol
 
 import numpy as np
 
-from p2p_data.camera import Camera, Intrinsics
+from p2p_data.camera import Camera, Intrinsics, pixel_grid
 from p2p_data.config import require
 from p2p_data.geometry import invert_transform
 from p2p_data.sim.captures import CaptureSet
@@ -89,13 +89,26 @@ class TSDFSceneConfig:
         require(self.depth_max > 0 and self.trunc_voxels >= 1, "depth_max > 0, trunc >= 1")
 
 
+MESH_OFFSET_VOXELS = 0.5
+"""Voxels the extracted zero-level mesh is moved along +x, +y and +z (:class:`TSDFScene`)."""
+
+
 class TSDFScene:
-    """Captures fused into a voxel block grid, ray-cast for novel views."""
+    """Captures fused into a voxel block grid; novel views ray-cast on its zero level set.
+
+    open3d's own ``VoxelBlockGrid.ray_cast`` is not used: it sizes its range-map fragment
+    buffer (one per process) by the casts before, and a cast that needs more comes out
+    partial, blocks skipped (pixels empty, or a farther surface seen through a nearer one):
+    46,272 of 576,000 pixels of 30 views of a box scene differed between a first and a
+    second pass in a fresh process, and casting every view twice still left 163 differing
+    with the order the views were cast in. Here the grid's zero-level triangle mesh
+    (marching cubes over the voxels of weight >= ``weight_threshold``) is extracted once
+    and every pixel's ray cast on it with open3d's ``RaycastingScene`` (Embree): the same
+    depth whatever was rendered before."""
 
     def __init__(self, config: TSDFSceneConfig | None = None) -> None:
         self.config = config or TSDFSceneConfig()
-        self._vbg = None
-        self._blocks = None
+        self._rays = None
 
     def fit(self, captures: CaptureSet) -> None:
         import open3d as o3d  # slow to import
@@ -115,36 +128,30 @@ class TSDFScene:
                 trunc_voxel_multiplier=c.trunc_voxels)
             vbg.integrate(blocks, img, K, ext, depth_scale=1.0, depth_max=c.depth_max,
                           trunc_voxel_multiplier=c.trunc_voxels)
-        hashmap = vbg.hashmap()
-        self._blocks = hashmap.key_tensor()[hashmap.active_buf_indices().to(o3c.int64)]
-        self._vbg = vbg
+        mesh = vbg.extract_triangle_mesh(weight_threshold=c.weight_threshold)
+        # open3d's marching cubes puts the level set half a voxel below the voxels' own
+        # positions on every axis (depth on a box scene 3.1 mm too far, median; 0.8 mm once
+        # moved back, as the grid's own ray cast: tests/models/scene/test_scene.py)
+        positions = mesh.vertex.positions.to(o3c.float32) + o3c.Tensor(
+            np.full(3, MESH_OFFSET_VOXELS * c.voxel_size, np.float32))
+        self._rays = o3d.t.geometry.RaycastingScene()
+        if len(mesh.triangle.indices):
+            self._rays.add_triangles(positions, mesh.triangle.indices.to(o3c.uint32))
 
     def render_depth(self, intr: Intrinsics, T_world_cam: np.ndarray,
                      height: int | None = None, width: int | None = None) -> np.ndarray:
-        import open3d as o3d
-
-        if self._vbg is None:
-            raise RuntimeError("TSDFScene.render_depth before fit(captures)")
-        intr = resized(intr, height, width)
-        # open3d reports growing its range-map buffers on stdout; keep that out of our output
-        with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
-            depth = self._ray_cast(intr, T_world_cam)["depth"].numpy()[..., 0]
-            if not (depth > 0).any():
-                # open3d sizes its range-map fragments on the first cast; when that cast
-                # needs more (a small image seeing much), it reallocates and returns an
-                # empty image: the second cast, with the grown buffers, is the real one
-                depth = self._ray_cast(intr, T_world_cam)["depth"].numpy()[..., 0]
-        return np.ascontiguousarray(depth, dtype=np.float32)
-
-    def _ray_cast(self, intr: Intrinsics, T_world_cam: np.ndarray) -> dict:
         import open3d.core as o3c
 
-        c = self.config
-        return self._vbg.ray_cast(
-            block_coords=self._blocks, intrinsic=o3c.Tensor(intr.K, o3c.float64),
-            extrinsic=o3c.Tensor(invert_transform(np.asarray(T_world_cam, float)),
-                                 o3c.float64),
-            width=intr.width, height=intr.height, render_attributes=["depth"],
-            depth_scale=1.0, depth_min=0.01, depth_max=c.depth_max + 1.0,
-            weight_threshold=c.weight_threshold, trunc_voxel_multiplier=c.trunc_voxels,
-            range_map_down_factor=8)
+        if self._rays is None:
+            raise RuntimeError("TSDFScene.render_depth before fit(captures)")
+        intr = resized(intr, height, width)
+        T = np.asarray(T_world_cam, float)
+        u, v = pixel_grid(intr)
+        # rays of camera-frame z = 1: the hit's ray parameter is its z-depth
+        d = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones_like(u)], -1)
+        d = d @ T[:3, :3].T
+        rays = np.concatenate([np.broadcast_to(T[:3, 3], d.shape), d], -1)
+        t = self._rays.cast_rays(o3c.Tensor(rays.astype(np.float32)))["t_hit"].numpy()
+        depth = np.where(np.isfinite(t) & (t >= 0.01) & (t <= self.config.depth_max + 1.0),
+                         t, 0.0)
+        return np.ascontiguousarray(depth, dtype=np.float32)

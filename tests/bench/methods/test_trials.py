@@ -2,6 +2,7 @@
 datasets whose provenance they record, and rounds that retrain on them."""
 
 import csv
+import json
 from dataclasses import replace
 
 import numpy as np
@@ -155,6 +156,21 @@ def test_a_policy_store_records_its_source_and_counts_its_successes(tmp_path):
         generate(cfg, RunOptions(out, resume=True, progress=False))  # the explorer
 
 
+def test_a_trials_run_refuses_to_drop_rounds_or_mix_configs(tmp_path):
+    """The refusals of :func:`run_trials`, before any round runs (the rounds themselves:
+    the slow test below, and the harness's shelf smoke run)."""
+    cfg = TrialsConfig(rounds=2, scenes=1, attempts=2, plateau=PlateauConfig(max_steps=2))
+    out = tmp_path / "t"
+    out.mkdir()
+    (out / "trials.json").write_text(json.dumps(_saved(cfg)))
+    with pytest.raises(UserError, match="holds 2 rounds; --rounds 1 would drop some"):
+        run_trials(replace(cfg, rounds=1), out, progress=False)
+    with pytest.raises(UserError, match="another trials config"):
+        run_trials(replace(cfg, attempts=3), out, progress=False)
+    assert not list(out.glob("round-*"))  # refused before any work
+
+
+@pytest.mark.slow  # 56 s: two rounds, resumed, extended to a third
 def test_two_rounds_collect_then_train_on_every_store(tmp_path, capsys):
     cfg = TrialsConfig(rounds=2, scenes=1, attempts=2, plateau=PlateauConfig(max_steps=2))
     rows = run_trials(cfg, tmp_path / "t", progress=False)

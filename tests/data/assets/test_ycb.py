@@ -98,6 +98,8 @@ def test_bad_object_set_arguments_are_one_line_errors(tmp_path, capsys, argv, ma
     assert match in err and err.count("\n") == 1
 
 
+@pytest.mark.slow  # 45 s: the shelf smoke run again on YCB test scenes; the default suite
+# builds a YCB test episode and store above, and runs the harness's shelf smoke
 def test_table_ii_is_evaluated_on_ycb_test_scenes(ycb_root, shelf_runs, capsys):
     import json
 

@@ -103,7 +103,7 @@ def five_demos(tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize("chain", [1, 3])
+@pytest.mark.parametrize("chain", [1, pytest.param(3, marks=pytest.mark.slow)])  # 3: 26 s
 def test_both_variants_overfit_five_demos(five_demos, chain):
     cfg = GTStateConfig(steps=chain)
     store = open_store(five_demos, mode="r")

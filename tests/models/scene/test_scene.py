@@ -34,10 +34,10 @@ def _held_out_views():
 
 OBJECT_SHARE = 0.78
 """Least mean share (over the held-out views) of pixels on the boxes within 1 cm. Measured
-0.846-0.847 in 18 runs (10 with OMP_NUM_THREADS=1, 8 with 2 threads), and with capture
-poses shifted 1 cm along x 0.696-0.698, 1 cm along y 0.574, 2 cm along x 0.581-0.583, 1 cm
-along z 0.545-0.548 (the negative control below): the floor alone cannot tell a misregistered
-TSDF, the boxes can."""
+0.851 (rays cast on the fused grid's zero-level mesh, :class:`TSDFScene`; 0.846-0.847 in 18
+runs of open3d's own grid ray cast), and with capture poses shifted 1 cm along x 0.691, 1 cm
+along y 0.577, 2 cm along x 0.590, 1 cm along z 0.564 (the negative control below; 0.545-0.698
+with the grid ray cast): the floor alone cannot tell a misregistered TSDF, the boxes can."""
 
 
 def _tsdf_scores(env, caps) -> tuple[list[float], list[float]]:
@@ -65,8 +65,8 @@ def _tsdf_scores(env, caps) -> tuple[list[float], list[float]]:
 def test_tsdf_render_is_within_a_centimetre_on_90_percent_of_pixels(box_scene):
     env, caps = box_scene
     every, boxes = _tsdf_scores(env, caps)
-    # 95-96% on the worst view here (18 runs); one fresh-clone CI run measured 92.3%:
-    # open3d's voxel-block integration is not bit-reproducible across runs
+    # 97.8% on the worst view (95-96% in 18 runs of open3d's own grid ray cast, and once
+    # 92.3%: that cast depended on the casts before it in the process)
     assert min(every) >= 0.90, every
     assert np.mean(boxes) >= OBJECT_SHARE, boxes
 
@@ -148,3 +148,22 @@ def test_composited_points_stand_in_front_of_the_scene_and_nowhere_else():
     assert np.allclose(out[~changed], 0.6)
     assert np.array_equal(composite_points(wall, intr, T, cube + np.array([0.0, 0.0, 0.2])), wall)
     assert np.allclose(composite_points(np.zeros_like(wall), intr, T, cube)[inner], 0.5)
+
+
+def test_a_tsdf_render_does_not_depend_on_what_was_rendered_before(box_scene):
+    """open3d's own ray cast came out partial whenever a cast needed more range-map
+    fragments than any before it in the process (46,272 of 576,000 pixels of 30 views
+    differed between a first and a second pass; :class:`TSDFScene`)."""
+    _, caps = box_scene
+    views = [view_pose(CENTRE, T[:3, 2], dist) for dist in (0.3, 1.5)
+             for T in _held_out_views()]
+    scene, again = TSDFScene(), TSDFScene()
+    scene.fit(caps)
+    again.fit(caps)
+    big = [scene.render_depth(INTR, T, 480, 640) for T in views]  # more than ever before
+    first = [scene.render_depth(INTR, T) for T in views]
+    assert all(np.array_equal(a, scene.render_depth(INTR, T, 480, 640))
+               for a, T in zip(big, views, strict=True))
+    backwards = [again.render_depth(INTR, T) for T in views[::-1]][::-1]
+    assert all(np.array_equal(a, b) for a, b in zip(first, backwards, strict=True))
+    assert min(int((d > 0).sum()) for d in first) > 0.4 * INTR.width * INTR.height
