@@ -25,8 +25,10 @@ import torch
 
 from p2p_data.store.episodes import Store, committed_episodes
 
-LABELS_VERSION = 1
-"""Bumped when the labelling itself changes (a new entry name for every store)."""
+LABELS_VERSION = 2
+"""Bumped when the labelling itself changes (a new entry name for every store): 2 since
+the scene TSDF renders by casting rays on its zero-level mesh (every view's depth
+changed)."""
 
 T = TypeVar("T")
 
