@@ -6,7 +6,8 @@ store after each round; without this each round would relabel all of them.
 A store's entry is one ``torch.save`` file in the cache folder, named by the SHA-256 of
 everything the labels depend on (:func:`label_key`): the store's generation config and
 committed episode count, what chose its attempts, the episodes used, the candidates, the
-labelling settings, the training seed and the shell UNet's SHA-256. Any change gives
+labelling settings, the training seed where demonstrations draw negatives from it (not for
+trial-and-error attempts) and the shell UNet's SHA-256. Any change gives
 another name, so an entry is never read for other labels; entries are written aside, then
 renamed. The samples hold tensors (the view depths and object volumes), hundreds of MB
 for a round of 32 scenes: the folder is a cache, never committed.

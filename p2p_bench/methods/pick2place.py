@@ -260,10 +260,14 @@ def _online(model: AffordanceModel, buffer: list[MapSample], cfg: TrainRunConfig
 
 def _label_settings(cfg: TrainRunConfig) -> dict[str, Any]:
     """What a store's labels depend on besides the store (:func:`label_key`): the shell by
-    its UNet's digest, not where the file lies."""
+    its UNet's digest, not where the file lies; the training seed only where demonstrations
+    draw their negatives from it (an attempt's label draws nothing), so models of other
+    seeds train on one trial-and-error labelling."""
     mine = to_dict(cfg)
-    return {**{k: mine[k] for k in ("task", "episodes", "seed", "max_labels", "max_error_deg",
-                                    "occupied")},
+    keys = ("task", "episodes", "max_labels", "max_error_deg", "occupied")
+    if get_task(cfg.task).learns_from_demos:
+        keys += ("seed",)
+    return {**{k: mine[k] for k in keys},
             "candidates": _without_shell(to_dict(cfg.candidates())),
             "shell": cfg.candidates().shell,
             "shell_sha256": file_sha256(cfg.shell_checkpoint) if cfg.shell_checkpoint else ""}

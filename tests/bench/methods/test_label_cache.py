@@ -38,3 +38,15 @@ def test_any_change_of_store_or_settings_names_another_entry(monkeypatch):
               label_key(_store(committed=(0,)), {"seed": 0}),
               label_key(_store(by="pick2place 123"), {"seed": 0})}
     assert base not in others and len(others) == 4
+
+
+def test_the_training_seed_names_another_labelling_only_where_demonstrations_use_it():
+    from p2p_bench.methods.pick2place import TrainRunConfig, _label_settings
+
+    def settings(task, seed):
+        return _label_settings(TrainRunConfig(task=task, data=("store",), seed=seed))
+
+    # a shelf attempt's label draws nothing from the seed: models of several seeds share one
+    assert settings("shelf", 0) == settings("shelf", 1)
+    # a demonstration's negatives are drawn from it
+    assert settings("block-insertion", 0) != settings("block-insertion", 1)
