@@ -273,6 +273,12 @@ def _label_settings(cfg: TrainRunConfig) -> dict[str, Any]:
             "shell_sha256": file_sha256(cfg.shell_checkpoint) if cfg.shell_checkpoint else ""}
 
 
+def labelled_episodes(cfg: TrainRunConfig, progress: bool = True) -> list[list[MapSample]]:
+    """Every labelled stored episode of ``cfg.data`` (a list of samples each), as training
+    sees them, read from ``cfg.label_cache`` where it holds them."""
+    return _collect(open_training_data(cfg.data, cfg.task, cfg.episodes), cfg, progress)[0]
+
+
 def _collect(data: TrainingData, cfg: TrainRunConfig, progress: bool
              ) -> tuple[list[list[MapSample]], dict[str, int]]:
     episodes: list[list[MapSample]] = []
