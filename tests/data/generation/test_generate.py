@@ -33,8 +33,11 @@ def test_shelf_with_exploration_is_identical_across_worker_counts(tmp_path):
 
 
 def _start_and_stop(args, out, sig, after_commits):
+    # Ctrl-C as a terminal delivers it: a suite started in the background by a
+    # non-interactive shell inherits SIGINT ignored, and the run would finish (exit 0)
     proc = subprocess.Popen([GEN, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
         if len(list((out / COMMITS).glob("shard-*.json"))) >= after_commits:
@@ -49,19 +52,15 @@ def _start_and_stop(args, out, sig, after_commits):
 @pytest.mark.parametrize("sig,rc", [(signal.SIGKILL, -signal.SIGKILL),
                                     (signal.SIGINT, 130)])
 def test_stopped_then_resumed_equals_uninterrupted(tmp_path, sig, rc):
-    # 12 one-episode shards: the workers' results arrive in order, so when the first one
-    # warms up slowly the next few commit at once; with 6 the run once finished between
-    # the second commit and the signal (a clean exit, 0)
-    n = 12
     full, cut = tmp_path / "full", tmp_path / "cut"
-    args = lambda out: block_args(out, n=n, shard=1, workers=2)  # noqa: E731
+    args = lambda out: block_args(out, n=6, shard=1, workers=2)  # noqa: E731
     assert gen_main(args(full)) == 0
     code, err = _start_and_stop(args(cut), cut, sig, after_commits=2)
     assert code == rc
     if sig == signal.SIGINT:
         assert "--resume" in err and "Traceback" not in err
     done = len(list((cut / COMMITS).glob("shard-*.json")))
-    assert 2 <= done < n
+    assert 2 <= done < 6
     assert gen_main([*args(cut), "--resume"]) == 0
     assert tree_digest(cut) == tree_digest(full)
 
