@@ -5,7 +5,8 @@ share and evaluation spacing as arguments (``p2p-bench train`` fixes them at 5 e
 --eval-every 100 --label-cache DIR --out model.pt``.
 
 No refit: the checkpoint is the best held-out evaluation's weights, trained on the
-episodes not held out (the last ``--holdout-max`` of the stores, in the order given). The
+episodes not held out (the last ``--holdout-max`` of the stores, taken in round order:
+``round-N/store`` paths sorted by N, any other path before them). The
 loss log is written beside it, as ``p2p-bench train`` does.
 """
 
@@ -22,7 +23,7 @@ from p2p_models.plateau import PlateauConfig
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--stores", nargs="+", required=True, help="in round order")
+    ap.add_argument("--stores", nargs="+", required=True, help="round-N/store paths")
     ap.add_argument("--task", default="shelf")
     ap.add_argument("--shell-checkpoint", default="")
     ap.add_argument("--seed", type=int, default=0)

@@ -54,6 +54,8 @@ from p2p_models.object.conversion import object_rotation, pixel_ray, place_from_
 from p2p_models.object.shell import ShellPredictor
 from p2p_models.object.tsdf import ObjectTooLarge
 from p2p_models.pick2place.candidates import (
+    FLOOR_ABOVE,
+    FLOOR_BELOW,
     CandidateConfig,
     Candidates,
     RefineConfig,
@@ -159,6 +161,31 @@ def region_pixels(c: Candidates, region: OrientedBox | None) -> np.ndarray | Non
     return out
 
 
+def floor_pixels(c: Candidates, region: OrientedBox) -> np.ndarray:
+    """(V, H, W) bool: the pixels whose perceived surface lies within ``FLOOR_BELOW`` m under
+    and ``FLOOR_ABOVE`` m over ``region``'s floor (its lowest corner's world z): where the
+    object would be set down on the board, not on the clutter."""
+    floor_z = float(region.corners()[:, 2].min())
+    out = np.zeros(c.depths.shape, bool)
+    for vi, (depth, T_world_V) in enumerate(zip(c.depths, c.views, strict=True)):
+        points, uv = depth_to_world_points(depth, c.intrinsics, T_world_V)
+        uv = uv.astype(int)
+        out[vi, uv[:, 1], uv[:, 0]] = ((points[:, 2] >= floor_z - FLOOR_BELOW)
+                                       & (points[:, 2] <= floor_z + FLOOR_ABOVE))
+    return out
+
+
+def ranked_pixels(c: Candidates, region: OrientedBox | None) -> np.ndarray | None:
+    """(V, K, H, W) bool: the pixels ranked for each view and grasp, those whose placement
+    ``region`` admits (:func:`region_pixels`) and, where the candidates place on the floor
+    only (:attr:`Candidates.places_on_floor`), see the region's floor
+    (:func:`floor_pixels`); None without a region (every pixel that sees something)."""
+    pixels = region_pixels(c, region)
+    if pixels is None or not c.places_on_floor:
+        return pixels
+    return pixels & floor_pixels(c, region)[:, None]
+
+
 def _object_bounds(c: Candidates, T_world_V: np.ndarray, inside: np.ndarray,
                    T_box_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(K, 3) each: per grasp, the least and greatest region-frame offset of the modelled
@@ -212,8 +239,10 @@ def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
     grid cell (:func:`p2p_models.pick2place.policy.refined_pixel`); with a target
     ``region``, only pixels whose placement it admits are ranked (:func:`region_pixels`),
     at whole pixels (a refined position leaves the pixel the region admitted: on the
-    round-2 shelf checkpoint's best 400 it put every one outside the region), and the
-    choice is the best one still in the region once seated."""
+    round-2 shelf checkpoint's best 400 it put every one outside the region), where the
+    candidates say so only pixels on the region's floor, each with its best grasp only
+    (:func:`ranked_pixels`, :attr:`Candidates.distinct_places`), and the choice is the
+    best one still in the region once seated."""
     if epsilon > 0 and rng.random() < epsilon:
         return random_placement(c, rng), True, c
     kernels = model.object(c.grasp_volumes) if c.grasps else None
@@ -225,7 +254,8 @@ def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
                              clearance=CLEARANCE,
                              volumes=c.grasp_volumes, kernels=kernels,
                              refine_peak=refine_peak and region is None,
-                             pixels=region_pixels(c, region))
+                             pixels=ranked_pixels(c, region),
+                             one_grasp_per_pixel=c.distinct_places and region is not None)
     ws, inside = admissible(workspace), in_region(c, region)
     if region is None:  # seated by _choice
         return best_feasible(ranked, lambda p: ws(p) and inside(p)), False, c

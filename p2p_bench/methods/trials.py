@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from p2p_bench.methods.rollout import admissible, in_region, placement_at, region_pixels
+from p2p_bench.methods.rollout import admissible, in_region, placement_at, ranked_pixels
 from p2p_data.config import require, to_dict
 from p2p_data.errors import UserError
 from p2p_data.generation.config import GenConfig
@@ -132,7 +132,7 @@ class PolicyAttempts:
 
         def ok(p: Placement) -> bool:
             return ws(p) and region(p)
-        pixels = region_pixels(c, inp.target_region)
+        pixels = ranked_pixels(c, inp.target_region)
         greedy = (ranked_distinct(model, c, ok, self.top, self.apart_px, pixels)
                   if model is not None else [])
         # drawn over every upward pixel, then kept where in the region: drawing only from
@@ -172,12 +172,14 @@ def ranked_distinct(model, c: Candidates, ok, top: int, apart_px: int,
                     pixels: np.ndarray | None = None) -> list[Placement]:
     """The model's ``top`` ranked placements that ``ok`` admits, leaving out any within
     ``apart_px`` pixels of a better one of the same view and grasp; only at ``pixels``
-    (V, K, H, W) bool where given (:func:`region_pixels`), then at whole pixels (as
-    :func:`p2p_bench.methods.rollout.decide`)."""
+    (V, K, H, W) bool where given (:func:`p2p_bench.methods.rollout.ranked_pixels`), then
+    at whole pixels, each (view, pixel) with its best grasp only where the candidates say so
+    (as :func:`p2p_bench.methods.rollout.decide`)."""
     ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
                              c.T_world_C, top=top, clearance=CLEARANCE,
                              volumes=c.grasp_volumes, pixels=pixels,
-                             refine_peak=pixels is None)
+                             refine_peak=pixels is None,
+                             one_grasp_per_pixel=c.distinct_places and pixels is not None)
     kept: list[Placement] = []
     for p in ranked:
         if not ok(p):

@@ -60,6 +60,11 @@ PATCH_DISTANCE = 1.5
 PATCH_SIZE = 0.24
 """Width (m) the seating view covers at the placement (the largest object is 0.2 m)."""
 PATCH_PIXELS = 96
+FLOOR_BELOW = 0.004
+FLOOR_ABOVE = 0.008
+"""Metres under and over a target region's floor that a pixel's perceived surface may lie to
+count as the floor (:attr:`CandidateConfig.places_on_floor`): the fused scene errs by ~3 mm,
+and a flat object lying on the board rises a few millimetres."""
 SUPPORT_MARGIN = 0.005
 """Metres above the support below which a view hiding the support shows nothing."""
 
@@ -139,6 +144,13 @@ class CandidateConfig:
     """Views look at the captured content above the support away from the object
     (:func:`p2p_models.scene.views.content_centre`), not at the task's view target, so the
     content sits ``view_distance`` m from every view's camera (module docstring, step 4)."""
+    places_on_floor: bool = False
+    """Placements are ranked only at pixels that see the target region's floor
+    (:attr:`p2p_data.tasks.base.Task.places_on_floor`; :data:`FLOOR_BELOW` under it to
+    :data:`FLOOR_ABOVE` over it)."""
+    distinct_places: bool = False
+    """Each (view, pixel) is ranked with its best grasp only
+    (:attr:`p2p_data.tasks.base.Task.distinct_places`)."""
 
     def __post_init__(self) -> None:
         check_shell(self.shell, self.shell_checkpoint)
@@ -159,7 +171,9 @@ class CandidateConfig:
                            refine=RefineConfig(rounds=c.refine_rounds, max_z=c.max_z),
                            tsdf=TSDFConfig(resolution=res, voxel_size=voxel),
                            press=spec.press, hide_support=spec.views_hide_support,
-                           view_on_content=spec.views_on_content),
+                           view_on_content=spec.views_on_content,
+                           places_on_floor=spec.places_on_floor,
+                           distinct_places=spec.distinct_places),
                        **changes)
 
     def distance(self, intr: Intrinsics) -> float:
@@ -196,6 +210,12 @@ class Candidates:
     seat_gap: float = 0.0
     """Extra gap (m) the seating leaves short of the expected contact
     (:attr:`p2p_data.tasks.base.Task.seat_gap`)."""
+    places_on_floor: bool = False
+    """Only pixels that see the target region's floor are ranked
+    (:attr:`CandidateConfig.places_on_floor`)."""
+    distinct_places: bool = False
+    """Each (view, pixel) is ranked with its best grasp only
+    (:attr:`CandidateConfig.distinct_places`)."""
 
     def view_depth(self, T_world_V: np.ndarray) -> np.ndarray:
         """(H, W) float32 depth (m) of a placement view at ``T_world_V``, 0 = nothing (and
@@ -269,7 +289,8 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     floor = inp.support_z + SUPPORT_MARGIN if cfg.hide_support else None
     depths = np.stack([_view_depth(scene, intr, T, floor) for T in views])
     return Candidates(shell, tsdf, grasps, volumes, scene, intr, dirs, views, depths,
-                      target, distance, cfg.press, floor, get_task(inp.task).seat_gap)
+                      target, distance, cfg.press, floor, get_task(inp.task).seat_gap,
+                      cfg.places_on_floor, cfg.distinct_places)
 
 
 def view_target(inp: AgentInput, shell: Shell, cfg: CandidateConfig) -> np.ndarray:

@@ -82,12 +82,14 @@ def _chunk_maps(model: AffordanceModel, d: torch.Tensor, kernels: torch.Tensor,
 
 
 def _top_pixels(model: AffordanceModel, depths: np.ndarray, kernels: torch.Tensor, top: int,
-                chunk: int, with_grids: bool, pixels: np.ndarray | None = None
+                chunk: int, with_grids: bool, pixels: np.ndarray | None = None,
+                one_grasp_per_pixel: bool = False
                 ) -> tuple[list[tuple[float, int, int, int, int]], Grids]:
     """The ``top`` best (logit, view, grasp, u, v) over all maps, ``chunk`` views at a
     time, and, ``with_grids``, the grids of their maps (:func:`_chunk_maps`); only pixels
     that see something and, given ``pixels`` (V, H, W) or (V, K, H, W) bool (per view, or
-    per view and grasp), that it admits."""
+    per view and grasp), that it admits; ``one_grasp_per_pixel``: each (view, pixel) only
+    with its best-scoring grasp, so the ``top`` are as many places."""
     best: list[tuple[float, int, int, int, int]] = []
     grids: Grids = {}
     for v0 in range(0, len(depths), chunk):
@@ -98,13 +100,19 @@ def _top_pixels(model: AffordanceModel, depths: np.ndarray, kernels: torch.Tenso
             mask = torch.from_numpy(np.asarray(pixels[v0:v0 + chunk], bool))
             valid = valid & (mask[:, None] if mask.dim() == 3 else mask)
         scores = torch.where(valid, scores, torch.full_like(scores, -torch.inf))
-        vals, idx = torch.topk(scores.flatten(), min(top, scores.numel()))
         _, k_n, h, w = scores.shape
-        for val, i in zip(vals.tolist(), idx.tolist(), strict=True):
+        if one_grasp_per_pixel:
+            scores, which = scores.max(dim=1)  # (V, H, W) each
+            vals, idx = torch.topk(scores.flatten(), min(top, scores.numel()))
+            picks = [(i // (h * w), int(which.flatten()[i]), i % (h * w))
+                     for i in idx.tolist()]
+        else:
+            vals, idx = torch.topk(scores.flatten(), min(top, scores.numel()))
+            picks = [(i // (k_n * h * w), *divmod(i % (k_n * h * w), h * w))
+                     for i in idx.tolist()]
+        for val, (vi, gi, pix) in zip(vals.tolist(), picks, strict=True):
             if not np.isfinite(val):
                 break
-            vi, rest = divmod(i, k_n * h * w)
-            gi, pix = divmod(rest, h * w)
             y, x = divmod(pix, w)
             best.append((val, v0 + vi, gi, x, y))
             if grid is not None:
@@ -153,13 +161,18 @@ def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarra
                     T_world_C: np.ndarray, top: int = 100, clearance: float = 0.005,
                     volumes: torch.Tensor | None = None, chunk: int = 16,
                     kernels: torch.Tensor | None = None, refine_peak: bool = True,
-                    pixels: np.ndarray | None = None) -> list[Placement]:
+                    pixels: np.ndarray | None = None, one_grasp_per_pixel: bool = False
+                    ) -> list[Placement]:
     """The ``top`` best placements over ``depths`` (V, H, W) (m) rendered from ``views``
     (V, 4, 4) ``T_world_V``, for ``grasps`` on the object whose TSDF is ``tsdf``, captured by
     the object view at ``T_world_C``; ``volumes`` the grasps' rotated TSDFs and ``kernels``
     their encodings, if already made; with ``refine_peak``, each position refined within
     its grid cell (:func:`refined_pixel`); ``pixels`` (V, H, W) or (V, K, H, W) bool: only
-    those ranked (None: every pixel that sees something).
+    those ranked (None: every pixel that sees something); ``one_grasp_per_pixel``: each
+    (view, pixel) ranked with its best grasp only, so that the ``top`` are as many distinct
+    places (the best few hundred of all (view, grasp, pixel) triples can be a few pixels
+    with every grasp: the round-10 shelf checkpoint's best 2000 on a test scene were 31
+    pixels, each with all 72 grasps).
     Each grasp's TSDF is encoded once; views are scored ``chunk`` at a time, each encoded
     once (its maps' grids kept for the refinement)."""
     if not grasps:
@@ -172,7 +185,8 @@ def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarra
     inside = tsdf.inside_points()
     out = []
     refine = refine_peak and not model.cfg.subpixel
-    best, grids = _top_pixels(model, depths, kernels, top, chunk, refine, pixels)
+    best, grids = _top_pixels(model, depths, kernels, top, chunk, refine, pixels,
+                              one_grasp_per_pixel)
     for val, vi, gi, x, y in best:
         T_pick = grasps[gi].T_world_G
         at: tuple[float, float] = (x, y)

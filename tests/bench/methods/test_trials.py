@@ -14,7 +14,9 @@ from p2p_bench.methods.rollout import (
     admissible,
     decide,
     placement_at,
+    floor_pixels,
     random_placement,
+    ranked_pixels,
     region_pixels,
 )
 from p2p_bench.methods.trials import (
@@ -100,8 +102,10 @@ def test_region_pixels_are_the_placements_that_put_the_object_in_the_region(
                                              tsdf_resolution=c.tsdf.values.shape[0]))
     ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
                              c.T_world_C, top=100, clearance=CLEARANCE,
-                             volumes=c.grasp_volumes, refine_peak=False, pixels=px)
+                             volumes=c.grasp_volumes, refine_peak=False, pixels=px,
+                             one_grasp_per_pixel=True)
     assert len(ranked) == 100 and all(ok(p) for p in ranked)  # only admitted pixels ranked
+    assert len({(p.view, p.uv) for p in ranked}) == 100  # each place with its best grasp
     greedy = ranked_distinct(model, c, ok, 100, 6, px)  # at whole pixels: all still admitted
     assert greedy and all(ok(p) for p in greedy) and all(p.uv in {q.uv for q in ranked}
                                                          for p in greedy)
@@ -119,6 +123,33 @@ def test_region_pixels_are_the_placements_that_put_the_object_in_the_region(
     assert 0 < sum(stays) < len(stays)
     assert _first_seated(order, c, ok) is order[stays.index(True)]
     assert _first_seated([p for p, s in zip(order, stays, strict=True) if not s], c, ok) is None
+
+
+def test_shelf_placements_are_ranked_on_the_region_floor_only(shelf_candidates):
+    inp, c, _, _ = shelf_candidates
+    region = inp.target_region
+    assert c.places_on_floor and c.distinct_places  # the shelf's defaults
+    assert not CandidateConfig.for_task("block-insertion").places_on_floor
+    floor, px = floor_pixels(c, region), region_pixels(c, region)
+    assert floor.shape == c.depths.shape and floor.any()
+    assert np.array_equal(ranked_pixels(c, region), px & floor[:, None])
+    assert np.array_equal(ranked_pixels(replace(c, places_on_floor=False), region), px)
+    assert ranked_pixels(c, None) is None
+    # set down at a floor pixel, the object (as modelled) ends near the board once seated
+    # (its lowest point's median over random grasps); at the region's other pixels (the
+    # clutter's tops, the walls) far higher
+    floor_z, rng = float(region.corners()[:, 2].min()), np.random.default_rng(5)
+    inside = c.tsdf.inside_points()
+
+    def lift(where: np.ndarray) -> float:
+        picks = where[rng.choice(len(where), 30)]
+        return float(np.median([
+            transform_points(seat(placement_at(c, int(v), int(g), (int(u), int(y))), c,
+                                  CLEARANCE, c.press).T_world_O, inside)[:, 2].min()
+            - floor_z for v, g, y, u in picks]))
+    on_floor = lift(np.argwhere(px & floor[:, None]))
+    elsewhere = lift(np.argwhere(px & ~floor[:, None]))
+    assert 0.0 < on_floor < 0.03 and elsewhere > 3 * on_floor  # 21 and 131 mm here
 
 
 def test_greedy_placements_are_ranked_admissible_and_apart(shelf_candidates):

@@ -163,3 +163,31 @@ def test_refined_positions_use_the_grids_the_ranking_scored():
             assert np.allclose(T_place, p.T_place, atol=1e-9)
     moved = [not np.allclose(a.T_place, b.T_place) for a, b in zip(ranked, plain, strict=True)]
     assert any(moved)  # the refinement did move some of them
+
+
+class EveryGraspPeakModel(AffordanceModel):
+    """Every grasp's map peaks at view 1's (30, 10), grasp 3 highest (5 + 0.1 g), and at
+    view 0's (5, 20) lower (4 - 0.1 g: grasp 0 highest); zero elsewhere."""
+
+    def scores(self, depth, tsdfs=None, kernels=None):
+        n = (kernels if kernels is not None else tsdfs).shape[0]
+        s = torch.zeros(depth.shape[0], n, *depth.shape[1:])
+        for g in range(n):
+            s[1, g, 10, 30] = 5.0 + 0.1 * g
+            s[0, g, 20, 5] = 4.0 - 0.1 * g
+        return s
+
+
+def test_one_grasp_per_pixel_ranks_distinct_places_each_with_its_best_grasp():
+    tsdf, grasps, cam, views, depths = _episode()
+    assert len(grasps) == 4
+    every = rank_placements(EveryGraspPeakModel(), depths, views, INTR, grasps, tsdf, cam,
+                            top=3, refine_peak=False)
+    assert [(p.view, p.grasp, p.uv) for p in every] == [(1, 3, (30, 10)), (1, 2, (30, 10)),
+                                                        (1, 1, (30, 10))]
+    distinct = rank_placements(EveryGraspPeakModel(), depths, views, INTR, grasps, tsdf, cam,
+                               top=3, refine_peak=False, one_grasp_per_pixel=True)
+    assert [(p.view, p.grasp, p.uv) for p in distinct[:2]] == [(1, 3, (30, 10)),
+                                                               (0, 0, (5, 20))]
+    assert distinct[0].score == pytest.approx(5.3) and distinct[1].score == pytest.approx(4.0)
+    assert len({(p.view, p.uv) for p in distinct}) == len(distinct)
