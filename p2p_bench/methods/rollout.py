@@ -240,26 +240,32 @@ def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
     ``region``, only pixels whose placement it admits are ranked (:func:`region_pixels`),
     at whole pixels (a refined position leaves the pixel the region admitted: on the
     round-2 shelf checkpoint's best 400 it put every one outside the region), where the
-    candidates say so only pixels on the region's floor, each with its best grasp only
-    (:func:`ranked_pixels`, :attr:`Candidates.distinct_places`), and the choice is the
-    best one still in the region once seated."""
+    candidates say so only pixels on the region's floor (:func:`ranked_pixels`), and the
+    choice is the best one still in the region once seated; where none of the
+    ``REGION_TOP`` is and the candidates rank distinct places
+    (:attr:`Candidates.distinct_places`), the best of as many places, each with its best
+    grasp."""
     if epsilon > 0 and rng.random() < epsilon:
         return random_placement(c, rng), True, c
     kernels = model.object(c.grasp_volumes) if c.grasps else None
     if refine_cfg is not None and refine_cfg.rounds and kernels is not None:
         c, scores = refine(c, model_view_scores(model, kernels), refine_cfg)
         c = top_views(c, scores, ranked_views)
-    ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
-                             c.T_world_C, top=top if region is None else REGION_TOP,
-                             clearance=CLEARANCE,
-                             volumes=c.grasp_volumes, kernels=kernels,
-                             refine_peak=refine_peak and region is None,
-                             pixels=ranked_pixels(c, region),
-                             one_grasp_per_pixel=c.distinct_places and region is not None)
+    pixels = ranked_pixels(c, region)
+
+    def ranked(distinct: bool = False) -> list[Placement]:
+        return rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
+                               c.T_world_C, top=top if region is None else REGION_TOP,
+                               clearance=CLEARANCE, volumes=c.grasp_volumes,
+                               kernels=kernels, refine_peak=refine_peak and region is None,
+                               pixels=pixels, one_grasp_per_pixel=distinct)
     ws, inside = admissible(workspace), in_region(c, region)
     if region is None:  # seated by _choice
-        return best_feasible(ranked, lambda p: ws(p) and inside(p)), False, c
-    return _first_seated(ranked, c, lambda p: ws(p) and inside(p)), False, c
+        return best_feasible(ranked(), lambda p: ws(p) and inside(p)), False, c
+    chosen = _first_seated(ranked(), c, lambda p: ws(p) and inside(p))
+    if chosen is None and c.distinct_places:
+        chosen = _first_seated(ranked(distinct=True), c, lambda p: ws(p) and inside(p))
+    return chosen, False, c
 
 
 def _first_seated(ranked: list[Placement], c: Candidates, ok: Callable[[Placement], bool]

@@ -173,13 +173,11 @@ def ranked_distinct(model, c: Candidates, ok, top: int, apart_px: int,
     """The model's ``top`` ranked placements that ``ok`` admits, leaving out any within
     ``apart_px`` pixels of a better one of the same view and grasp; only at ``pixels``
     (V, K, H, W) bool where given (:func:`p2p_bench.methods.rollout.ranked_pixels`), then
-    at whole pixels, each (view, pixel) with its best grasp only where the candidates say so
-    (as :func:`p2p_bench.methods.rollout.decide`)."""
+    at whole pixels (as :func:`p2p_bench.methods.rollout.decide`)."""
     ranked = rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
                              c.T_world_C, top=top, clearance=CLEARANCE,
                              volumes=c.grasp_volumes, pixels=pixels,
-                             refine_peak=pixels is None,
-                             one_grasp_per_pixel=c.distinct_places and pixels is not None)
+                             refine_peak=pixels is None)
     kept: list[Placement] = []
     for p in ranked:
         if not ok(p):

@@ -129,9 +129,10 @@ class Task(ABC):
     the region. Round 10's shelf checkpoint on round 0's 32 training scenes: its 10 best
     distinct placements held a success in 13 scenes, 23 once ranked on the floor only."""
     distinct_places: bool = False
-    """An agent ranks each (view, pixel) with its best grasp only, so its best few thousand
-    placements are as many places (round 10's shelf checkpoint's best 2000 on a test scene
-    were 31 pixels with all 72 grasps, none in the region once seated)."""
+    """Where none of an agent's best few thousand placements is admissible, it ranks again
+    each (view, pixel) with its best grasp only, so as many places (round 10's shelf
+    checkpoint's best 2000 on a test scene were 31 pixels with all 72 grasps, none in the
+    region once seated)."""
     test_sets: tuple[str, ...] = ()
     """Object sets the task's test episodes can draw from (the first is the default);
     empty for a task with fixed objects."""

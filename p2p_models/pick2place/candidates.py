@@ -149,8 +149,8 @@ class CandidateConfig:
     (:attr:`p2p_data.tasks.base.Task.places_on_floor`; :data:`FLOOR_BELOW` under it to
     :data:`FLOOR_ABOVE` over it)."""
     distinct_places: bool = False
-    """Each (view, pixel) is ranked with its best grasp only
-    (:attr:`p2p_data.tasks.base.Task.distinct_places`)."""
+    """Where no ranked placement is admissible, each (view, pixel) is ranked again with its
+    best grasp only (:attr:`p2p_data.tasks.base.Task.distinct_places`)."""
 
     def __post_init__(self) -> None:
         check_shell(self.shell, self.shell_checkpoint)
@@ -214,7 +214,7 @@ class Candidates:
     """Only pixels that see the target region's floor are ranked
     (:attr:`CandidateConfig.places_on_floor`)."""
     distinct_places: bool = False
-    """Each (view, pixel) is ranked with its best grasp only
+    """Where no ranked placement is admissible, the best distinct places are ranked
     (:attr:`CandidateConfig.distinct_places`)."""
 
     def view_depth(self, T_world_V: np.ndarray) -> np.ndarray:

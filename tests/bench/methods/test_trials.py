@@ -13,8 +13,8 @@ from p2p_bench.methods.rollout import (
     _first_seated,
     admissible,
     decide,
-    placement_at,
     floor_pixels,
+    placement_at,
     random_placement,
     ranked_pixels,
     region_pixels,
@@ -150,6 +150,53 @@ def test_shelf_placements_are_ranked_on_the_region_floor_only(shelf_candidates):
     on_floor = lift(np.argwhere(px & floor[:, None]))
     elsewhere = lift(np.argwhere(px & ~floor[:, None]))
     assert 0.0 < on_floor < 0.03 and elsewhere > 3 * on_floor  # 21 and 131 mm here
+
+
+class TwoPlacesModel(AffordanceModel):
+    """Scores one place (view, v, u) ``a`` highest with every grasp, grasp ``gb`` at place
+    ``b`` next, and every other placement far below."""
+
+    def __init__(self, a: tuple[int, int, int], b: tuple[int, int, int], gb: int,
+                 resolution: int) -> None:
+        super().__init__(AffordanceConfig(object_stride=2, tsdf_resolution=resolution))
+        self.a, self.b, self.gb = a, b, gb
+
+    def scores(self, depth, tsdfs=None, kernels=None, upsample=True):
+        s = torch.full((depth.shape[0], kernels.shape[0], *depth.shape[1:]), -100.0)
+        s[self.a[0], :, self.a[1], self.a[2]] = 10.0
+        s[self.b[0], self.gb, self.b[1], self.b[2]] = 5.0
+        return s
+
+
+def test_where_no_ranked_placement_stays_in_the_region_distinct_places_are_ranked(
+        shelf_candidates, monkeypatch):
+    inp, c, _, workspace = shelf_candidates
+    region = inp.target_region
+    ok, px = in_region(c, region), ranked_pixels(c, region)
+
+    def stays(v: int, g: int, y: int, u: int) -> bool:
+        return ok(seat(placement_at(c, v, g, (u, y)), c, CLEARANCE, c.press))
+    places = np.argwhere(px.any(axis=1))  # (N, 3): view, v, u
+    rng = np.random.default_rng(7)
+    a = b = None
+    for v, y, u in places[rng.permutation(len(places))[:60]]:
+        fits = [stays(v, g, y, u) for g in np.flatnonzero(px[v, :, y, u])]
+        if a is None and len(fits) >= 2 and not any(fits):
+            a = (int(v), int(y), int(u))
+        elif b is None and fits[0]:
+            b, gb = (int(v), int(y), int(u)), int(np.flatnonzero(px[v, :, y, u])[0])
+        if a is not None and b is not None:
+            break
+    assert a is not None and b is not None
+    model = TwoPlacesModel(a, b, gb, c.tsdf.values.shape[0])
+    # the best REGION_TOP (>= 2) are place a's grasps, none in the region once seated
+    monkeypatch.setattr("p2p_bench.methods.rollout.REGION_TOP", int(px[a[0], :, a[1],
+                                                                         a[2]].sum()))
+    args = (model, c, workspace, np.random.default_rng(0))
+    chosen = decide(*args, region=region)[0]  # another place, with its best grasp
+    assert (chosen.view, chosen.grasp, chosen.uv) == (b[0], gb, (b[2], b[1]))
+    assert decide(model, replace(c, distinct_places=False), workspace,
+                  np.random.default_rng(0), region=region)[0] is None
 
 
 def test_greedy_placements_are_ranked_admissible_and_apart(shelf_candidates):
