@@ -4,18 +4,18 @@ results/cpu/trials/shelf/round-10/pick2place.pt --shell-checkpoint
 results/cpu/checkpoints/shell_unet-fill70.pt --split train --seed 1000 --episodes 32 --top 10
 --out study.jsonl``.
 
-Per scene: the candidates as evaluation makes them (learned shell), the model's placements
-ranked as evaluation ranks them (:func:`p2p_bench.methods.rollout.ranked_pixels`: the target
-region's pixels, on its floor, each with its best grasp; ``--anywhere`` and
-``--every-grasp`` undo the last two), kept where still in the region once seated and at
-least ``--apart-px`` from a better one of the same view and grasp (as the trials' greedy
-attempts), the first ``--top`` executed from the scene's saved state. Each row: scene, rank,
-logit, outcome, its details and the placement's clearances from the perceived scene (the
-fused TSDF's zero-level mesh), measured on the object as modelled (its TSDF's inside voxels):
-``clear_end`` at the seated pose, ``clear_path`` along the insertion path (every 1 cm of the
-0.15 m back-off), each also over the points more than 1 cm above the target region's floor
-(``*_above``), and ``lift`` the modelled object's lowest point above that floor. A journal:
-a rerun appends only the scenes not yet in ``--out``.
+Per scene: the candidates as evaluation makes them (learned shell); the model's placements
+ranked over the pixels evaluation ranks (:func:`p2p_bench.methods.rollout.ranked_pixels`:
+the target region's, on its floor; ``--anywhere``: all the region's), kept where still in
+the region once seated and at least ``--apart-px`` from a better one of the same view and
+grasp (as the trials' greedy attempts); the first ``--top`` executed from the scene's saved
+state. Each row: scene, rank, logit, outcome, its details, and the placement's clearances
+from the perceived scene (the fused TSDF's zero-level mesh) measured on the object as
+modelled (its TSDF's inside voxels): ``clear_end`` at the seated pose, ``clear_path`` along
+the insertion path (every 1 cm of the 0.15 m back-off), each also over the points more than
+1 cm above the target region's floor (``*_above``), and ``lift``, the modelled object's
+lowest point above that floor. A scene without any placement gets one row of rank -1. A
+rerun appends only the scenes not yet in ``--out``.
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ def clearances(c: Candidates, p: Placement, floor_z: float, backoff: float = 0.1
 
 def study_scene(model, predictor, shell_path: Path, gen: GenConfig, task_cfg, lib,
                 seed: int, top: int, apart_px: int, floor: bool = True,
-                distinct: bool = True, seat_margin: float = 0.0) -> list[dict]:
+                seat_margin: float = 0.0) -> list[dict]:
     rng = np.random.default_rng([seed, POLICY_STREAM])
     rows = []
     with SimEnv(task_cfg.sim) as env:
@@ -85,8 +85,7 @@ def study_scene(model, predictor, shell_path: Path, gen: GenConfig, task_cfg, li
                                         shell_checkpoint=str(shell_path))
         c = make_candidates(inp, cand, rng, predictor)
         c = dataclasses.replace(c, seat_gap=c.seat_gap + seat_margin,
-                                places_on_floor=c.places_on_floor and floor,
-                                distinct_places=c.distinct_places and distinct)
+                                places_on_floor=c.places_on_floor and floor)
         region = inp.target_region
         ws, inside = admissible(scene.workspace), in_region(c, region)
         floor_z = float(region.corners()[:, 2].min())
@@ -108,10 +107,30 @@ def study_scene(model, predictor, shell_path: Path, gen: GenConfig, task_cfg, li
     return rows
 
 
+def summary(rows: list[dict]) -> str:
+    """One line per measure over a study's rows: scenes, attempts and their successes, the
+    scenes whose best 1, 3, 5 and 10 held a success (1: the model's own choice), and the
+    attempts' outcomes."""
+    by: dict[int, list[dict]] = {}
+    for r in rows:
+        by.setdefault(r["episode"], []).append(r)
+    tried = [r for r in rows if r["rank"] >= 0]
+    within = {k: sum(any(r["success"] for r in s if 0 <= r["rank"] < k) for s in by.values())
+              for k in (1, 3, 5, 10)}
+    reasons: dict[str, int] = {}
+    for r in tried:
+        reasons[r["reason"]] = reasons.get(r["reason"], 0) + 1
+    return (f"{len(by)} scenes, {len(tried)} attempts, {sum(r['success'] for r in tried)} "
+            f"succeeded\nscenes with a success within the best k: "
+            + ", ".join(f"k={k}: {n}/{len(by)}" for k, n in within.items())
+            + "\noutcomes: " + ", ".join(f"{k} {v}" for k, v in
+                                         sorted(reasons.items(), key=lambda kv: -kv[1])))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--checkpoint", type=Path, required=True)
-    ap.add_argument("--shell-checkpoint", type=Path, required=True)
+    ap.add_argument("--checkpoint", type=Path)
+    ap.add_argument("--shell-checkpoint", type=Path)
     ap.add_argument("--split", default="train")
     ap.add_argument("--seed", type=int, default=1000)
     ap.add_argument("--episodes", type=int, default=32)
@@ -119,13 +138,18 @@ def main() -> None:
     ap.add_argument("--apart-px", type=int, default=6)
     ap.add_argument("--anywhere", action="store_true",
                     help="rank every region pixel, not only the floor's (places_on_floor)")
-    ap.add_argument("--every-grasp", action="store_true",
-                    help="rank every grasp at a pixel, not its best only (distinct_places)")
     ap.add_argument("--seat-margin", type=float, default=0.0,
                     help="extra gap (m) seating leaves short of the expected contact")
     ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--summary", action="store_true",
+                    help="print the summary of --out's rows and run nothing")
     a = ap.parse_args()
-    model = load_affordance(a.checkpoint)[0]
+    if a.summary:
+        print(summary([json.loads(line) for line in a.out.read_text().splitlines() if line]))
+        return
+    if a.checkpoint is None or a.shell_checkpoint is None:
+        ap.error("--checkpoint and --shell-checkpoint are needed to run a study")
+    model = load_affordance(a.checkpoint)[0]  # only now: --summary needs no checkpoint
     predictor = LearnedShell.from_checkpoint(a.shell_checkpoint)
     gen = GenConfig(task="shelf", n=a.episodes, split=a.split, setting="full", seed=a.seed)
     task_cfg = gen.task_config()
@@ -139,7 +163,7 @@ def main() -> None:
             continue
         rows = study_scene(model, predictor, a.shell_checkpoint, gen, task_cfg, lib, seed,
                            a.top, a.apart_px, not a.anywhere,
-                           not a.every_grasp, a.seat_margin)
+                           a.seat_margin)
         with a.out.open("a") as f:
             for r in rows or [{"seed": seed, "rank": -1}]:  # -1: nothing to try
                 f.write(json.dumps({"episode": i, **r}) + "\n")

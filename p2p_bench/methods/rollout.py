@@ -239,33 +239,48 @@ def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
     grid cell (:func:`p2p_models.pick2place.policy.refined_pixel`); with a target
     ``region``, only pixels whose placement it admits are ranked (:func:`region_pixels`),
     at whole pixels (a refined position leaves the pixel the region admitted: on the
-    round-2 shelf checkpoint's best 400 it put every one outside the region), where the
-    candidates say so only pixels on the region's floor (:func:`ranked_pixels`), and the
-    choice is the best one still in the region once seated; where none of the
-    ``REGION_TOP`` is and the candidates rank distinct places
-    (:attr:`Candidates.distinct_places`), the best of as many places, each with its best
-    grasp."""
+    round-2 shelf checkpoint's best 400 it put every one outside the region), and the
+    choice is the best one still in the region once seated. Where the candidates say so,
+    the region's floor is ranked first (:func:`ranked_pixels`), the whole region only where
+    no placement on the floor is admissible (3 of round 0's 32 training scenes and 6 of the
+    first 13 test scenes had none with round 10's checkpoint); and in each, where none of
+    the ``REGION_TOP`` is admissible, the best of as many distinct places, each with its
+    best grasp (:attr:`Candidates.distinct_places`)."""
     if epsilon > 0 and rng.random() < epsilon:
         return random_placement(c, rng), True, c
     kernels = model.object(c.grasp_volumes) if c.grasps else None
     if refine_cfg is not None and refine_cfg.rounds and kernels is not None:
         c, scores = refine(c, model_view_scores(model, kernels), refine_cfg)
         c = top_views(c, scores, ranked_views)
-    pixels = ranked_pixels(c, region)
+    ws, inside = admissible(workspace), in_region(c, region)
 
-    def ranked(distinct: bool = False) -> list[Placement]:
+    def ranked(pixels: np.ndarray | None, distinct: bool = False) -> list[Placement]:
         return rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
                                c.T_world_C, top=top if region is None else REGION_TOP,
                                clearance=CLEARANCE, volumes=c.grasp_volumes,
                                kernels=kernels, refine_peak=refine_peak and region is None,
                                pixels=pixels, one_grasp_per_pixel=distinct)
-    ws, inside = admissible(workspace), in_region(c, region)
     if region is None:  # seated by _choice
-        return best_feasible(ranked(), lambda p: ws(p) and inside(p)), False, c
-    chosen = _first_seated(ranked(), c, lambda p: ws(p) and inside(p))
-    if chosen is None and c.distinct_places:
-        chosen = _first_seated(ranked(distinct=True), c, lambda p: ws(p) and inside(p))
-    return chosen, False, c
+        return best_feasible(ranked(None), lambda p: ws(p) and inside(p)), False, c
+    return _region_choice(ranked, c, region, lambda p: ws(p) and inside(p)), False, c
+
+
+def _region_choice(ranked: Callable[[np.ndarray | None, bool], list[Placement]],
+                   c: Candidates, region: OrientedBox, ok: Callable[[Placement], bool]
+                   ) -> Placement | None:
+    """:func:`decide`'s choice where a target region constrains it: the first placement
+    that ``ok`` admits before and after seating (:func:`_first_seated`) of ``ranked(pixels,
+    distinct)``, over the floor's pixels then the region's, each at every grasp then at
+    distinct places, as the candidates say (:func:`decide`'s docstring)."""
+    tiers = [ranked_pixels(c, region)]
+    if c.places_on_floor:
+        tiers.append(region_pixels(c, region))
+    for pixels in tiers:
+        for distinct in (False, True)[:1 + c.distinct_places]:
+            chosen = _first_seated(ranked(pixels, distinct), c, ok)
+            if chosen is not None:
+                return chosen
+    return None
 
 
 def _first_seated(ranked: list[Placement], c: Candidates, ok: Callable[[Placement], bool]

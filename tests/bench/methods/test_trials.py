@@ -152,6 +152,26 @@ def test_shelf_placements_are_ranked_on_the_region_floor_only(shelf_candidates):
     assert 0.0 < on_floor < 0.03 and elsewhere > 3 * on_floor  # 21 and 131 mm here
 
 
+
+def test_where_no_floor_placement_is_admissible_the_whole_region_is_ranked(
+        shelf_candidates, monkeypatch):
+    inp, c, _, workspace = shelf_candidates
+    region, ok = inp.target_region, in_region(c, inp.target_region)
+    torch.manual_seed(0)
+    model = AffordanceModel(AffordanceConfig(object_stride=2,
+                                             tsdf_resolution=c.tsdf.values.shape[0]))
+    on_floor = decide(model, c, workspace, np.random.default_rng(0), region=region)[0]
+    floor = floor_pixels(c, region)
+    assert on_floor is not None and floor[on_floor.view, on_floor.uv[1], on_floor.uv[0]]
+    # a scene whose views see no floor: the region's other pixels, as before the floor
+    monkeypatch.setattr("p2p_bench.methods.rollout.floor_pixels",
+                        lambda c, region: np.zeros(c.depths.shape, bool))
+    assert not ranked_pixels(c, region).any()
+    anywhere = decide(model, c, workspace, np.random.default_rng(0), region=region)[0]
+    assert anywhere is not None and ok(anywhere)
+    assert not floor[anywhere.view, anywhere.uv[1], anywhere.uv[0]]
+
+
 class TwoPlacesModel(AffordanceModel):
     """Scores one place (view, v, u) ``a`` highest with every grasp, grasp ``gb`` at place
     ``b`` next, and every other placement far below."""
