@@ -124,7 +124,7 @@ def summary(rows: list[dict]) -> str:
             f"succeeded\nscenes with a success within the best k: "
             + ", ".join(f"k={k}: {n}/{len(by)}" for k, n in within.items())
             + "\noutcomes: " + ", ".join(f"{k} {v}" for k, v in
-                                         sorted(reasons.items(), key=lambda kv: -kv[1])))
+                                         sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0]))))
 
 
 def main() -> None:
