@@ -175,15 +175,21 @@ def floor_pixels(c: Candidates, region: OrientedBox) -> np.ndarray:
     return out
 
 
+def pixel_tiers(c: Candidates, region: OrientedBox | None) -> list[np.ndarray | None]:
+    """The (V, K, H, W) bool pixel sets ranked for each view and grasp, in turn: those whose
+    placement ``region`` admits (:func:`region_pixels`) and, where the candidates place on
+    the floor (:attr:`Candidates.places_on_floor`), first those of them that see the
+    region's floor (:func:`floor_pixels`); [None] without a region (every pixel that sees
+    something)."""
+    admitted = region_pixels(c, region)
+    if admitted is None or not c.places_on_floor:
+        return [admitted]
+    return [admitted & floor_pixels(c, region)[:, None], admitted]
+
+
 def ranked_pixels(c: Candidates, region: OrientedBox | None) -> np.ndarray | None:
-    """(V, K, H, W) bool: the pixels ranked for each view and grasp, those whose placement
-    ``region`` admits (:func:`region_pixels`) and, where the candidates place on the floor
-    only (:attr:`Candidates.places_on_floor`), see the region's floor
-    (:func:`floor_pixels`); None without a region (every pixel that sees something)."""
-    pixels = region_pixels(c, region)
-    if pixels is None or not c.places_on_floor:
-        return pixels
-    return pixels & floor_pixels(c, region)[:, None]
+    """(V, K, H, W) bool: the pixels ranked first (:func:`pixel_tiers`)."""
+    return pixel_tiers(c, region)[0]
 
 
 def _object_bounds(c: Candidates, T_world_V: np.ndarray, inside: np.ndarray,
@@ -272,10 +278,7 @@ def _region_choice(ranked: Callable[[np.ndarray | None, bool], list[Placement]],
     that ``ok`` admits before and after seating (:func:`_first_seated`) of ``ranked(pixels,
     distinct)``, over the floor's pixels then the region's, each at every grasp then at
     distinct places, as the candidates say (:func:`decide`'s docstring)."""
-    tiers = [ranked_pixels(c, region)]
-    if c.places_on_floor:
-        tiers.append(region_pixels(c, region))
-    for pixels in tiers:
+    for pixels in pixel_tiers(c, region):
         for distinct in (False, True)[:1 + c.distinct_places]:
             chosen = _first_seated(ranked(pixels, distinct), c, ok)
             if chosen is not None:

@@ -60,12 +60,12 @@ class ShelfPlacing(Task):
     """Half a voxel (4 mm) and 4 mm of reconstruction error: the object is released 13 mm
     short of the board or wall it would touch, and falls that far."""
     object_volume = (48, 0.008)
-    places_on_floor = True
-    distinct_places = True
     """48 voxels of 8 mm: 34 cm inside the truncation band, against the largest test
     object's 25 cm (27 cm as its oracle shell's extent, seen from the side), and a 38 cm
     cube whose inscribed ball (19 cm radius) holds any rotation of every train and test
     object (at most 14 cm from its box centre)."""
+    places_on_floor = True
+    distinct_places = True
     test_sets = ("ycb-like", "ycb")
 
     def capture(self) -> CaptureConfig:
