@@ -89,7 +89,7 @@ def study_scene(model, predictor, shell_path: Path, gen: GenConfig, task_cfg, li
         region = inp.target_region
         ws, inside = admissible(scene.workspace), in_region(c, region)
         floor_z = float(region.corners()[:, 2].min())
-        ranked = ranked_distinct(model, c, lambda p: ws(p) and inside(p), REGION_TOP,
+        ranked = ranked_distinct(model, c, in_region(c, region, swept=True), REGION_TOP,
                                  apart_px, ranked_pixels(c, region))
         for p in ranked:
             if len(rows) == top:

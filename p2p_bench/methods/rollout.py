@@ -120,15 +120,43 @@ def admissible(workspace: Workspace):
     return ok
 
 
-def in_region(c: Candidates, region: OrientedBox | None):
+def in_region(c: Candidates, region: OrientedBox | None, swept: bool = False):
     """Whether a placement puts the object, as the agent models it (its TSDF's inside
-    voxels), inside ``region`` (within the task's tolerance; always, without a region)."""
+    voxels), inside ``region`` (within the task's tolerance; always, without a region);
+    ``swept``: whether some shift along its ``a_insert`` would (:func:`shift_range`), the
+    test a placement must pass before seating, which moves it only along ``a_insert``."""
     inside = c.tsdf.inside_points()
 
     def ok(p: Placement) -> bool:
-        return region is None or bool(region.contains(
-            transform_points(p.T_world_O, inside), margin=-REGION_TOL).all())
+        if region is None:
+            return True
+        if not swept:
+            return bool(region.contains(transform_points(p.T_world_O, inside),
+                                        margin=-REGION_TOL).all())
+        T_box_world = invert_transform(region.T_world_box)
+        local = transform_points(T_box_world @ p.T_world_O, inside)
+        low, high = shift_range(local.min(axis=0), local.max(axis=0),
+                                T_box_world[:3, :3] @ p.a_insert,
+                                region.half_extents + REGION_TOL)
+        return bool(low <= high)
     return ok
+
+
+def shift_range(lo: np.ndarray, hi: np.ndarray, d: np.ndarray, half: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """``(t_min, t_max)``, each (...): the shifts t (m) along the unit direction ``d`` (3,)
+    that put a point set whose per-axis least and greatest coordinates are ``lo`` and
+    ``hi`` (..., 3) inside the box of half extents ``half`` (3,), all in the box's frame;
+    no shift does where ``t_min > t_max``."""
+    d = np.asarray(d, float)
+    flat = np.abs(d) < 1e-12
+    safe = np.where(flat, 1.0, d)
+    a, b = (-half - lo) / safe, (half - hi) / safe  # the bounds of t from each face
+    low, high = np.where(d > 0, a, b), np.where(d > 0, b, a)
+    fits = (lo >= -half) & (hi <= half)  # along an axis d does not move: as it lies
+    low = np.where(flat, np.where(fits, -np.inf, np.inf), low)
+    high = np.where(flat, np.where(fits, np.inf, -np.inf), high)
+    return low.max(axis=-1), high.min(axis=-1)
 
 
 REGION_TOP = 2000
@@ -137,10 +165,12 @@ lie at one spot of the region's edge that seating slides out of (an untrained mo
 best did, on one training scene)."""
 
 
-def region_pixels(c: Candidates, region: OrientedBox | None) -> np.ndarray | None:
+def region_pixels(c: Candidates, region: OrientedBox | None, swept: bool = False
+                  ) -> np.ndarray | None:
     """(V, K, H, W) bool: for each view, grasp and pixel, whether the placement there (as
     :func:`p2p_models.object.conversion.place_from_pixel` makes it, before seating) puts the
-    object as the agent models it inside ``region``: :func:`in_region` for every pixel at
+    object as the agent models it inside ``region``, or, ``swept``, would with some shift
+    along the view's direction (as seating moves it): :func:`in_region` for every pixel at
     once (the object's extent in the region's frame is the same about every pixel's hit for
     one view and grasp); None without a region. The instruction names the region, so
     ranking only these pixels uses nothing more than the agent is told."""
@@ -154,10 +184,10 @@ def region_pixels(c: Candidates, region: OrientedBox | None) -> np.ndarray | Non
         lo, hi = _object_bounds(c, T_world_V, inside, T_box_world)
         points, uv = depth_to_world_points(depth, c.intrinsics, T_world_V)
         local = transform_points(T_box_world, points)[None]  # (1, N, 3)
-        ok = (np.all(local + lo[:, None] >= -half, axis=2)
-              & np.all(local + hi[:, None] <= half, axis=2))  # (K, N)
+        d = T_box_world[:3, :3] @ T_world_V[:3, 2] if swept else np.zeros(3)
+        low, high = shift_range(local + lo[:, None], local + hi[:, None], d, half)  # (K, N)
         uv = uv.astype(int)
-        out[vi][:, uv[:, 1], uv[:, 0]] = ok
+        out[vi][:, uv[:, 1], uv[:, 0]] = low <= high
     return out
 
 
@@ -177,11 +207,13 @@ def floor_pixels(c: Candidates, region: OrientedBox) -> np.ndarray:
 
 def pixel_tiers(c: Candidates, region: OrientedBox | None) -> list[np.ndarray | None]:
     """The (V, K, H, W) bool pixel sets ranked for each view and grasp, in turn: those whose
-    placement ``region`` admits (:func:`region_pixels`) and, where the candidates place on
-    the floor (:attr:`Candidates.places_on_floor`), first those of them that see the
-    region's floor (:func:`floor_pixels`); [None] without a region (every pixel that sees
-    something)."""
-    admitted = region_pixels(c, region)
+    placement some shift along the view's direction puts in ``region`` (:func:`region_pixels`,
+    swept: seating moves a placement along it, a median 5-9 cm back on the first 6 test
+    scenes, so that the placement before seating sticks into the board where seated it would
+    not) and, where the candidates place on the floor (:attr:`Candidates.places_on_floor`),
+    first those of them that see the region's floor (:func:`floor_pixels`); [None] without a
+    region (every pixel that sees something)."""
+    admitted = region_pixels(c, region, swept=True)
     if admitted is None or not c.places_on_floor:
         return [admitted]
     return [admitted & floor_pixels(c, region)[:, None], admitted]
@@ -243,10 +275,11 @@ def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
     candidates it indexes (with the refined views, restricted to the ``ranked_views`` best,
     when ``refine_cfg`` has rounds); ``refine_peak``: positions refined within the map's
     grid cell (:func:`p2p_models.pick2place.policy.refined_pixel`); with a target
-    ``region``, only pixels whose placement it admits are ranked (:func:`region_pixels`),
-    at whole pixels (a refined position leaves the pixel the region admitted: on the
-    round-2 shelf checkpoint's best 400 it put every one outside the region), and the
-    choice is the best one still in the region once seated. Where the candidates say so,
+    ``region``, only pixels whose placement some shift along its direction puts in the
+    region are ranked (:func:`pixel_tiers`), at whole pixels (a refined position leaves
+    the pixel the region admitted: on the round-2 shelf checkpoint's best 400 it put every
+    one outside the region), and the
+    choice is the best one in the region once seated. Where the candidates say so,
     the region's floor is ranked first (:func:`ranked_pixels`), the whole region only where
     no placement on the floor is admissible (3 of round 0's 32 training scenes and 6 of the
     first 13 test scenes had none with round 10's checkpoint); and in each, where none of
@@ -275,7 +308,7 @@ def _region_choice(ranked: Callable[[np.ndarray | None, bool], list[Placement]],
                    c: Candidates, region: OrientedBox, ok: Callable[[Placement], bool]
                    ) -> Placement | None:
     """:func:`decide`'s choice where a target region constrains it: the first placement
-    that ``ok`` admits before and after seating (:func:`_first_seated`) of ``ranked(pixels,
+    that ``ok`` admits once seated (:func:`_first_seated`) of ``ranked(pixels,
     distinct)``, over the floor's pixels then the region's, each at every grasp then at
     distinct places, as the candidates say (:func:`decide`'s docstring)."""
     for pixels in pixel_tiers(c, region):
@@ -288,9 +321,9 @@ def _region_choice(ranked: Callable[[np.ndarray | None, bool], list[Placement]],
 
 def _first_seated(ranked: list[Placement], c: Candidates, ok: Callable[[Placement], bool]
                   ) -> Placement | None:
-    """The best of ``ranked`` that ``ok`` admits before and after seating (a placement at the
-    region's edge can slide out as it is seated), as ranked: :func:`_choice` seats it."""
-    return next((p for p in ranked if ok(p) and ok(seat(p, c, CLEARANCE, c.press))), None)
+    """The best of ``ranked`` that ``ok`` admits once seated (seating moves it along its
+    ``a_insert``, in or out of the region), as ranked: :func:`_choice` seats it again."""
+    return next((p for p in ranked if ok(seat(p, c, CLEARANCE, c.press))), None)
 
 
 def _choice(p: Placement | None, c: Candidates, explored: bool = False) -> Choice:

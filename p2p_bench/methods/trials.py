@@ -12,8 +12,8 @@ As the paper, without demonstrations: a round
    ``epsilon`` or while there is no model yet (round 0), a random candidate placement at a
    pixel whose surface faces up (:func:`upward_pixels`: a support to set the object on), else
    the next of the model's ranked placements (``apart_px`` from the ones of the same view
-   and grasp already tried); either way one admissible in the workspace that puts the
-   object, as the agent models it, inside the target region (the instruction,
+   and grasp already tried); either way one that, seated, is admissible in the workspace and
+   puts the object, as the agent models it, inside the target region (the instruction,
    :attr:`p2p_data.tasks.agent_input.AgentInput.target_region`: :func:`in_region`);
 2. **trains** Pick2Place afresh on every round's store so far (``p2p-bench train``'s
    labelling and held-out plateau: :func:`p2p_bench.methods.pick2place.train_pick2place`),
@@ -133,7 +133,8 @@ class PolicyAttempts:
         def ok(p: Placement) -> bool:
             return ws(p) and region(p)
         pixels = ranked_pixels(c, inp.target_region)
-        greedy = (ranked_distinct(model, c, ok, self.top, self.apart_px, pixels)
+        swept = in_region(c, inp.target_region, swept=True)  # before seating
+        greedy = (ranked_distinct(model, c, swept, self.top, self.apart_px, pixels)
                   if model is not None else [])
         # drawn over every upward pixel, then kept where in the region: drawing only from
         # region_pixels' (any grasp) over-weights tight spots (rounds 3-5: 8-10% of random
@@ -146,13 +147,8 @@ class PolicyAttempts:
             explore = not greedy or (tries < 4 * n and rng.random() < self.epsilon)
             tries += explore
             p = (region_placement(c, inp.target_region, rng, up=up) if explore
-                 else greedy.pop(0))
-            if p is None or not ok(p):
-                continue
-            p = seat(p, c, CLEARANCE, c.press)
-            if explore and not ok(p):
-                # a random draw that seating slides out of the region is drawn again; the
-                # model's choice is tried all the same, so that it learns from the failure
+                 else seat(greedy.pop(0), c, CLEARANCE, c.press))
+            if p is None or not ok(p):  # seated out of the region or the workspace
                 continue
             attempt = Attempt(p.T_pick, p.a_insert, p.T_place)
             o = run_attempt(scene, attempt)
@@ -207,10 +203,12 @@ def upward_pixels(c: Candidates, min_up_deg: float | None = SUPPORT_DEG) -> list
 def region_placement(c: Candidates, region: OrientedBox | None, rng: np.random.Generator,
                      tries: int = 256, up: list[np.ndarray] | None = None
                      ) -> Placement | None:
-    """A random placement: a random view, grasp and one of the view's :func:`upward_pixels`
-    (``up``, when already made), that puts the object, as the agent models it, inside
-    ``region`` (:func:`in_region`); the first of ``tries`` draws that does, else None."""
+    """A random seated placement (:func:`p2p_models.pick2place.seating.seat`): a random
+    view, grasp and one of the view's :func:`upward_pixels` (``up``, when already made),
+    that puts the object, as the agent models it, inside ``region`` once seated
+    (:func:`in_region`); the first of ``tries`` draws that does, else None."""
     ok, up = in_region(c, region), up if up is not None else upward_pixels(c)
+    could = in_region(c, region, swept=True)  # the draws worth seating
     if not c.grasps:
         return None
     for _ in range(tries):
@@ -219,8 +217,10 @@ def region_placement(c: Candidates, region: OrientedBox | None, rng: np.random.G
             continue
         u, v = up[vi][int(rng.integers(len(up[vi])))]
         p = placement_at(c, vi, int(rng.integers(len(c.grasps))), (int(u), int(v)))
-        if ok(p):
-            return p
+        if could(p):
+            p = seat(p, c, CLEARANCE, c.press)
+            if ok(p):
+                return p
     return None
 
 

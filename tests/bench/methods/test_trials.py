@@ -18,6 +18,7 @@ from p2p_bench.methods.rollout import (
     random_placement,
     ranked_pixels,
     region_pixels,
+    shift_range,
 )
 from p2p_bench.methods.trials import (
     CHOSEN,
@@ -109,12 +110,12 @@ def test_region_pixels_are_the_placements_that_put_the_object_in_the_region(
     greedy = ranked_distinct(model, c, ok, 100, 6, px)  # at whole pixels: all still admitted
     assert greedy and all(ok(p) for p in greedy) and all(p.uv in {q.uv for q in ranked}
                                                          for p in greedy)
-    # evaluation's choice too: with the region, one that it admits, also once seated (an
+    # evaluation's choice too: with the region, one that it admits once seated (an
     # untrained model's best can all lie where seating slides the object out: then none)
     chosen, explored, _ = decide(model, c, workspace, np.random.default_rng(0),
                                  region=inp.target_region)
     assert not explored
-    assert chosen is None or (ok(chosen) and ok(seat(chosen, c, CLEARANCE, c.press)))
+    assert chosen is None or ok(seat(chosen, c, CLEARANCE, c.press))
     # the seated check itself, over admitted placements in a random order: the first
     # that stays in the region once seated, and None where none does
     order = [placement_at(c, int(v), int(g), (int(u), int(y)))
@@ -125,6 +126,57 @@ def test_region_pixels_are_the_placements_that_put_the_object_in_the_region(
     assert _first_seated([p for p, s in zip(order, stays, strict=True) if not s], c, ok) is None
 
 
+def test_shift_range_is_the_interval_of_shifts_that_fit_the_box():
+    half = np.ones(3)
+    point = np.array([0.0, 0.0, 2.0])  # one point 1 m over the box's top face
+    low, high = shift_range(point, point, np.array([0.0, 0.0, 1.0]), half)
+    assert (low, high) == (-3.0, -1.0)  # back along +z by 1 to 3 m
+    low, high = shift_range(point, point, np.array([0.0, 0.0, -1.0]), half)
+    assert (low, high) == (1.0, 3.0)
+    assert np.subtract(*shift_range(point, point, np.array([1.0, 0.0, 0.0]), half)) > 0
+    d = np.array([0.0, 0.6, 0.8])  # y bounds t to [1.5, 2.5] / 0.6, z to [2, 3.5] / 0.8
+    lo, hi = np.array([-0.5, -2.5, -3.0]), np.array([0.5, -1.5, -2.5])
+    low, high = shift_range(lo, hi, d, half)
+    assert np.isclose(low, 1.5 / 0.6) and np.isclose(high, 2.5 / 0.6)
+    lo_t, hi_t = shift_range(np.stack([lo, lo]), np.stack([hi, hi + 9]), d, half)
+    assert lo_t.shape == (2,) and hi_t[1] < lo_t[1]  # a set too tall never fits
+
+
+def test_swept_region_pixels_hold_every_placement_seating_puts_in_the_region(
+        shelf_candidates):
+    """The pre-seating test of the decision: every pixel whose placement is in the region
+    before seating or once seated (seating moves it along the view's direction only); the
+    same answer as the one-placement test; a swept-admitted placement moved by a shift in
+    its range lies in the region."""
+    inp, c, _, _ = shelf_candidates
+    region = inp.target_region
+    strict, swept = region_pixels(c, region), region_pixels(c, region, swept=True)
+    assert (swept >= strict).all() and swept.sum() > strict.sum()
+    ok, could = in_region(c, region), in_region(c, region, swept=True)
+    rng = np.random.default_rng(11)
+    seen = np.argwhere(c.depths > 0)  # (N, 3): view, v, u
+    seated_in = 0
+    for v, y, u in seen[rng.choice(len(seen), 300)]:
+        g = int(rng.integers(len(c.grasps)))
+        p = placement_at(c, int(v), g, (int(u), int(y)))
+        assert swept[v, g, y, u] == could(p)
+        if ok(seat(p, c, CLEARANCE, c.press)):
+            seated_in += 1
+            assert swept[v, g, y, u]
+    assert seated_in > 0
+    T_box_world = np.linalg.inv(region.T_world_box)
+    inside = c.tsdf.inside_points()
+    for v, g, y, u in np.argwhere(swept)[rng.choice(int(swept.sum()), 20)]:
+        p = placement_at(c, int(v), int(g), (int(u), int(y)))
+        local = transform_points(T_box_world @ p.T_world_O, inside)
+        low, high = shift_range(local.min(axis=0), local.max(axis=0),
+                                T_box_world[:3, :3] @ p.a_insert,
+                                region.half_extents + 0.005)
+        T = p.T_world_O.copy()
+        T[:3, 3] += 0.5 * (low + high) * p.a_insert
+        assert region.contains(transform_points(T, inside), margin=-0.005 - 1e-9).all()
+
+
 def test_shelf_placements_are_ranked_on_the_region_floor_only(shelf_candidates):
     inp, c, _, _ = shelf_candidates
     region = inp.target_region
@@ -132,8 +184,9 @@ def test_shelf_placements_are_ranked_on_the_region_floor_only(shelf_candidates):
     assert not CandidateConfig.for_task("block-insertion").places_on_floor
     floor, px = floor_pixels(c, region), region_pixels(c, region)
     assert floor.shape == c.depths.shape and floor.any()
-    assert np.array_equal(ranked_pixels(c, region), px & floor[:, None])
-    assert np.array_equal(ranked_pixels(replace(c, places_on_floor=False), region), px)
+    swept = region_pixels(c, region, swept=True)
+    assert np.array_equal(ranked_pixels(c, region), swept & floor[:, None])
+    assert np.array_equal(ranked_pixels(replace(c, places_on_floor=False), region), swept)
     assert ranked_pixels(c, None) is None
     # set down at a floor pixel, the object (as modelled) ends near the board once seated
     # (its lowest point's median over random grasps); at the region's other pixels (the
