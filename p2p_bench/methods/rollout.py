@@ -207,16 +207,23 @@ def floor_pixels(c: Candidates, region: OrientedBox) -> np.ndarray:
 
 def pixel_tiers(c: Candidates, region: OrientedBox | None) -> list[np.ndarray | None]:
     """The (V, K, H, W) bool pixel sets ranked for each view and grasp, in turn: those whose
-    placement some shift along the view's direction puts in ``region`` (:func:`region_pixels`,
-    swept: seating moves a placement along it, a median 5-9 cm back on the first 6 test
-    scenes, so that the placement before seating sticks into the board where seated it would
-    not) and, where the candidates place on the floor (:attr:`Candidates.places_on_floor`),
-    first those of them that see the region's floor (:func:`floor_pixels`); [None] without a
-    region (every pixel that sees something)."""
-    admitted = region_pixels(c, region, swept=True)
-    if admitted is None or not c.places_on_floor:
-        return [admitted]
-    return [admitted & floor_pixels(c, region)[:, None], admitted]
+    placement lies in ``region`` as it starts (:func:`region_pixels`), then those that some
+    shift along the view's direction puts there (swept: seating moves a placement along it,
+    a median 5-9 cm back on the first 6 test scenes, and a large object that sticks into
+    the board before seating may fit once seated); where the candidates place on the floor
+    (:attr:`Candidates.places_on_floor`), both first over the pixels that see the region's
+    floor (:func:`floor_pixels`); [None] without a region (every pixel that sees
+    something). The swept pixels come after: ranked first, they halved round 10's
+    successes on its training scenes (10 -> 5 of 32), its model having learnt from
+    placements that start in the region."""
+    strict = region_pixels(c, region)
+    if strict is None:
+        return [None]
+    swept = region_pixels(c, region, swept=True)
+    if not c.places_on_floor:
+        return [strict, swept]
+    floor = floor_pixels(c, region)[:, None]
+    return [strict & floor, swept & floor, strict, swept]
 
 
 def ranked_pixels(c: Candidates, region: OrientedBox | None) -> np.ndarray | None:
@@ -275,16 +282,17 @@ def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
     candidates it indexes (with the refined views, restricted to the ``ranked_views`` best,
     when ``refine_cfg`` has rounds); ``refine_peak``: positions refined within the map's
     grid cell (:func:`p2p_models.pick2place.policy.refined_pixel`); with a target
-    ``region``, only pixels whose placement some shift along its direction puts in the
-    region are ranked (:func:`pixel_tiers`), at whole pixels (a refined position leaves
+    ``region``, only pixels whose placement the region may admit are ranked
+    (:func:`pixel_tiers`), at whole pixels (a refined position leaves
     the pixel the region admitted: on the round-2 shelf checkpoint's best 400 it put every
     one outside the region), and the
     choice is the best one in the region once seated. Where the candidates say so,
     the region's floor is ranked first (:func:`ranked_pixels`), the whole region only where
     no placement on the floor is admissible (3 of round 0's 32 training scenes and 6 of the
-    first 13 test scenes had none with round 10's checkpoint); and in each, where none of
-    the ``REGION_TOP`` is admissible, the best of as many distinct places, each with its
-    best grasp (:attr:`Candidates.distinct_places`)."""
+    first 13 test scenes had none with round 10's checkpoint); in each, the placements that
+    start in the region first, then those that seating may put there (:func:`pixel_tiers`);
+    and in each of those, where none of the ``REGION_TOP`` is admissible, the best of as
+    many distinct places, each with its best grasp (:attr:`Candidates.distinct_places`)."""
     if epsilon > 0 and rng.random() < epsilon:
         return random_placement(c, rng), True, c
     kernels = model.object(c.grasp_volumes) if c.grasps else None
@@ -309,8 +317,8 @@ def _region_choice(ranked: Callable[[np.ndarray | None, bool], list[Placement]],
                    ) -> Placement | None:
     """:func:`decide`'s choice where a target region constrains it: the first placement
     that ``ok`` admits once seated (:func:`_first_seated`) of ``ranked(pixels,
-    distinct)``, over the floor's pixels then the region's, each at every grasp then at
-    distinct places, as the candidates say (:func:`decide`'s docstring)."""
+    distinct)``, over :func:`pixel_tiers` in turn, each at every grasp then at distinct
+    places, as the candidates say (:func:`decide`'s docstring)."""
     for pixels in pixel_tiers(c, region):
         for distinct in (False, True)[:1 + c.distinct_places]:
             chosen = _first_seated(ranked(pixels, distinct), c, ok)

@@ -14,6 +14,7 @@ from p2p_bench.methods.rollout import (
     admissible,
     decide,
     floor_pixels,
+    pixel_tiers,
     placement_at,
     random_placement,
     ranked_pixels,
@@ -185,8 +186,13 @@ def test_shelf_placements_are_ranked_on_the_region_floor_only(shelf_candidates):
     floor, px = floor_pixels(c, region), region_pixels(c, region)
     assert floor.shape == c.depths.shape and floor.any()
     swept = region_pixels(c, region, swept=True)
-    assert np.array_equal(ranked_pixels(c, region), swept & floor[:, None])
-    assert np.array_equal(ranked_pixels(replace(c, places_on_floor=False), region), swept)
+    assert np.array_equal(ranked_pixels(c, region), px & floor[:, None])
+    assert np.array_equal(ranked_pixels(replace(c, places_on_floor=False), region), px)
+    tiers = pixel_tiers(c, region)  # then what seating may admit, then the whole region
+    for got, want in zip(tiers, [px & floor[:, None], swept & floor[:, None], px, swept],
+                         strict=True):
+        assert np.array_equal(got, want)
+    assert pixel_tiers(c, None) == [None]
     assert ranked_pixels(c, None) is None
     # set down at a floor pixel, the object (as modelled) ends near the board once seated
     # (its lowest point's median over random grasps); at the region's other pixels (the
