@@ -8,10 +8,14 @@ the support it stands on. Output: up to K diverse grasps ``T_world_G`` (gripper 
    normals by open3d (20 neighbours), turned outward: a normal whose tip (3 mm out) falls
    inside the shell is flipped.
 2. **Contact pairs**: a random contact ``p1`` (any shell point) with outward normal
-   ``n1``; along ``-n1`` the nearest point ``p2`` within 3 mm of that line, 5 mm to
-   ``MAX_OPENING - 2 * min_clearance`` away, whose normal faces along the line. The pair is
-   antipodal when both normals lie within ``cone_scale * atan(friction)`` of the closing
-   axis ``y = (p2 - p1) / |p2 - p1|``.
+   ``n1``; along each of ``axes`` closing directions in the friction cone of ``-n1``
+   (``-n1`` itself, its horizontal part where that lies in the cone, then random ones
+   within it, as Dex-Net's antipodal sampler draws them) the nearest point ``p2`` within
+   3 mm of that line, 5 mm to ``MAX_OPENING - 2 * min_clearance`` away, whose normal faces
+   along the line. Along ``-n1`` alone an upright cone has no pair above its base: its
+   sides' inward normals point down into it, and only a level line meets the opposite side
+   within the cone. The pair is antipodal when both normals lie within
+   ``cone_scale * atan(friction)`` of the closing axis ``y = (p2 - p1) / |p2 - p1|``.
 3. **Poses**: ``rotations`` approach directions ``z`` about ``y`` (evenly spaced), ``x = y x z``,
    the TCP at the contacts' midpoint (pads centred 10 mm behind the fingertips), or 6 mm
    further out along ``-z`` when that is what clears the support.
@@ -58,6 +62,8 @@ class GraspConfig:
     """Sampling, checking and selection settings (m, degrees)."""
 
     samples: int = 400
+    axes: int = 4
+    """Closing directions tried per sampled contact (module docstring, step 2)."""
     rotations: int = 12
     friction: float = 0.6
     cone_scale: float = 0.8
@@ -74,8 +80,8 @@ class GraspConfig:
     min_angle_deg: float = 20.0
 
     def __post_init__(self) -> None:
-        require(self.samples >= 1 and self.rotations >= 1 and self.k >= 1,
-                "samples, rotations and k must be >= 1")
+        require(self.samples >= 1 and self.axes >= 1 and self.rotations >= 1 and self.k >= 1,
+                "samples, axes, rotations and k must be >= 1")
         require(0 < self.friction <= 2 and 0 < self.cone_scale <= 1,
                 "friction must be in (0, 2] and cone_scale in (0, 1]")
 
@@ -110,9 +116,33 @@ def shell_cloud(shell: Shell, step: float = 0.004) -> tuple[np.ndarray, np.ndarr
     return points, _normals(points, shell)
 
 
-def _partner(i: int, points: np.ndarray, normals: np.ndarray, cfg: GraspConfig,
-             cos_cone: float) -> int | None:
-    p1, axis = points[i], -normals[i]
+def _axes(n1: np.ndarray, cos_cone: float, count: int, rng: np.random.Generator
+          ) -> list[np.ndarray]:
+    """``count`` unit closing directions within the cone of half-angle ``acos(cos_cone)``
+    about ``-n1``: ``-n1``, its horizontal part where that lies in the cone, then random
+    ones (uniform in solid angle)."""
+    a = -n1 / np.linalg.norm(n1)
+    out = [a]
+    level = np.array([a[0], a[1], 0.0])
+    if np.linalg.norm(level) > 1e-9 and level @ a / np.linalg.norm(level) >= cos_cone:
+        out.append(level / np.linalg.norm(level))
+    helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(a, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(a, e1)
+    while len(out) < count:
+        c = rng.uniform(cos_cone, 1.0)
+        phi = rng.uniform(0.0, 2 * np.pi)
+        sin = np.sqrt(1.0 - c * c)
+        out.append(c * a + sin * (np.cos(phi) * e1 + np.sin(phi) * e2))
+    return out[:count]
+
+
+def _partner(i: int, axis: np.ndarray, points: np.ndarray, normals: np.ndarray,
+             cfg: GraspConfig, cos_cone: float) -> int | None:
+    """The index of the nearest point along ``axis`` from ``points[i]`` that can close a
+    pair with it (module docstring, step 2), or None."""
+    p1 = points[i]
     rel = points - p1
     t = rel @ axis
     radial = np.linalg.norm(rel - t[:, None] * axis, axis=1)
@@ -244,20 +274,31 @@ def sample_grasps(shell: Shell, support_z: float, rng: np.random.Generator,
     cos_cone = np.cos(cfg.cone_scale * np.arctan(cfg.friction))
     grasps = []
     for i in rng.choice(len(cloud), size=min(cfg.samples, len(cloud)), replace=False):
-        j = _partner(int(i), cloud, normals, cfg, cos_cone)
-        if j is None:
-            continue
-        axis = cloud[j] - cloud[i]
-        width = float(np.linalg.norm(axis))
-        y = axis / width
-        if -normals[i] @ y < cos_cone or normals[j] @ y < cos_cone:
-            continue
-        mid, w_open = (cloud[i] + cloud[j]) / 2, min(MAX_OPENING, width + 2 * cfg.clearance)
-        for R in _frames(y, cfg.rotations):
-            for depth in (0.0, 0.006):
-                T = make_transform(R, mid - depth * R[:, 2])
-                if not _collides(T, w_open, hull, support_z, cfg, solid):
-                    grasps.append(Grasp(T, np.stack([cloud[i], cloud[j]]), width,
-                                        _score(R, normals[i], normals[j], mid, centroid)))
-                    break
+        for axis in _axes(normals[i], cos_cone, cfg.axes, rng):
+            j = _partner(int(i), axis, cloud, normals, cfg, cos_cone)
+            if j is not None:
+                grasps += _pair_grasps(cloud[[i, j]], normals[[i, j]], hull, support_z,
+                                       cfg, solid, centroid, cos_cone)
     return _diverse(grasps, cfg)
+
+
+def _pair_grasps(contacts: np.ndarray, normals: np.ndarray, hull: _Hull, support_z: float,
+                 cfg: GraspConfig, solid: OrientedBox | None, centroid: np.ndarray,
+                 cos_cone: float) -> list[Grasp]:
+    """The collision-free grasps (module docstring, steps 3-5) of one contact pair
+    ``contacts`` (2, 3) with outward ``normals`` (2, 3): none unless it is antipodal."""
+    axis = contacts[1] - contacts[0]
+    width = float(np.linalg.norm(axis))
+    y = axis / width
+    if -normals[0] @ y < cos_cone or normals[1] @ y < cos_cone:
+        return []
+    mid, w_open = contacts.mean(axis=0), min(MAX_OPENING, width + 2 * cfg.clearance)
+    out = []
+    for R in _frames(y, cfg.rotations):
+        for depth in (0.0, 0.006):
+            T = make_transform(R, mid - depth * R[:, 2])
+            if not _collides(T, w_open, hull, support_z, cfg, solid):
+                out.append(Grasp(T, contacts.copy(), width,
+                                 _score(R, normals[0], normals[1], mid, centroid)))
+                break
+    return out

@@ -68,6 +68,26 @@ def test_a_box_wider_than_the_opening_has_no_grasp():
     assert sample_grasps(shell, 0.0, np.random.default_rng(0)) == []
 
 
+def test_an_upright_cone_is_grasped_across_its_sides():
+    """A cone's sides face 24 degrees up here (radius 24 mm, height 54 mm), so the line
+    along a side point's inward normal runs down into the base: without the other closing
+    directions of its friction cone there is no pair above the base, and the gripper's
+    fingers cannot close at the base on the floor (a 47 x 47 x 54 mm cone of the shelf's
+    training set had no grasp at all)."""
+    cone = trimesh.creation.cone(radius=0.024, height=0.054).apply_transform(
+        make_transform(translation=(0.1, 0.0, 0.0)))
+    shell = render_shell(cone, INTR, CAM)
+    assert sample_grasps(shell, 0.0, np.random.default_rng(0), GraspConfig(axes=1)) == []
+    grasps = sample_grasps(shell, 0.0, np.random.default_rng(0))
+    assert len(grasps) >= 5
+    for g in grasps:
+        c = g.contacts
+        assert abs(g.T_world_G[2, 1]) < np.sin(np.radians(30))  # closing nearly level
+        assert (c[:, 2] > 0.005).all() and (c[:, 2] < 0.05).all()  # on the sides
+        r = np.linalg.norm(c[:, :2] - [0.1, 0.0], axis=1)  # on the surface: r = R (1 - z/h)
+        assert np.allclose(r, 0.024 * (1 - c[:, 2] / 0.054), atol=0.004)
+
+
 def _overlap_by_lp(T: np.ndarray, half: np.ndarray, box: OrientedBox) -> bool:
     """Two boxes meet where one point satisfies both's face inequalities (a linear
     programme: an independent, exact answer)."""
