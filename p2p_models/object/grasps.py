@@ -178,51 +178,52 @@ class _Hull:
         return cls(points[hull.vertices], planes)
 
 
-def _box_hits_hull(T: np.ndarray, lo: np.ndarray, hi: np.ndarray, hull: _Hull) -> bool:
-    """Whether the box [lo, hi] (in frame T) meets the hull, by separating axes: the box's
-    three axes and the hull's face normals (edge-edge axes are left out, so a miss can be
-    reported as a hit, never the other way round)."""
-    local = transform_points(invert_transform(T), hull.vertices)
-    if np.any(local.max(axis=0) < lo) or np.any(local.min(axis=0) > hi):
-        return False
-    corners = transform_points(T, (lo + hi) / 2 + _UNIT_CORNERS * (hi - lo) / 2)
-    outside = corners @ hull.planes[:, :3].T + hull.planes[:, 3] > 0
-    return not np.any(outside.all(axis=0))
-
-
-def _boxes_overlap(T: np.ndarray, lo: np.ndarray, hi: np.ndarray, box: OrientedBox) -> bool:
-    """Whether the box [lo, hi] (in frame T) meets ``box``: separating axes, all 15 (each
-    box's three and their nine cross products), so exact for two boxes."""
-    Ra, Rb = T[:3, :3], box.T_world_box[:3, :3]
-    ha, hb = (hi - lo) / 2, box.half_extents
-    gap = box.T_world_box[:3, 3] - (T[:3, :3] @ ((lo + hi) / 2) + T[:3, 3])
-    axes = [*Ra.T, *Rb.T] + [np.cross(a, b) for a in Ra.T for b in Rb.T]
-    for n in axes:
-        if n @ n < 1e-12:  # parallel edges: covered by the face axes
-            continue
-        if abs(gap @ n) > np.abs(Ra.T @ n) @ ha + np.abs(Rb.T @ n) @ hb:
-            return False
-    return True
-
-
 def _collides(T: np.ndarray, width_open: float, hull: _Hull, support_z: float,
-              cfg: GraspConfig, support: OrientedBox | None = None) -> bool:
-    """Fingers or palm, at the grasp or over the approach, meet the object's hull or come
-    within ``table_clearance`` of the support (the solid ``support`` where known, else the
-    plane at ``support_z``)."""
+                   cfg: GraspConfig, support: OrientedBox | None = None) -> np.ndarray:
+    """(P,) bool, for each of the grasp poses ``T`` (P, 4, 4): whether fingers or palm, at the
+    grasp or over the approach, meet the object's hull or come within ``table_clearance``
+    of the support (the solid ``support`` where known, else the plane at ``support_z``).
+    The hull test is by separating axes: the box's three axes and the hull's face normals
+    (edge-edge axes are left out, so a miss can be reported as a hit, never the other way
+    round)."""
+    R, t = T[:, :3, :3], T[:, :3, 3]
     back = np.array([0.0, 0.0, cfg.approach])
+    local = (hull.vertices[None] - t[:, None]) @ R  # (P, V, 3): in each pose's frame
+    l_min, l_max = local.min(axis=1), local.max(axis=1)
+    hit = np.zeros(len(T), bool)
     for centre, half in _boxes(width_open):
-        if _box_hits_hull(T, centre - half - back, centre + half, hull):  # swept box
-            return True
+        lo, hi = centre - half - back, centre + half
+        near = ~(np.any(l_max < lo, axis=1) | np.any(l_min > hi, axis=1))
+        box = (lo + hi) / 2 + _UNIT_CORNERS * (hi - lo) / 2
+        corners = box @ np.swapaxes(R, 1, 2) + t[:, None]  # (P, 8, 3), world
+        outside = corners @ hull.planes[:, :3].T + hull.planes[:, 3] > 0  # (P, 8, F)
+        hit |= near & ~np.any(outside.all(axis=1), axis=1)
         if support is not None:
-            if _boxes_overlap(T, centre - half - back, centre + half, support):
-                return True
+            hit |= _boxes_overlap(T, lo, hi, support)
             continue
         corners = centre + _UNIT_CORNERS * half
-        for shifted in (corners, corners - back):  # at the grasp, at the approach's start
-            if transform_points(T, shifted)[:, 2].min() < support_z + cfg.table_clearance:
-                return True
-    return False
+        for shifted in (corners, corners - back):
+            z = R[:, 2] @ shifted.T + t[:, 2:3]  # (P, 8): the corners' world heights
+            hit |= z.min(axis=1) < support_z + cfg.table_clearance
+    return hit
+
+
+def _boxes_overlap(T: np.ndarray, lo: np.ndarray, hi: np.ndarray, box: OrientedBox
+                        ) -> np.ndarray:
+    """(P,) bool: whether the box [lo, hi] in each frame ``T`` (P, 4, 4) meets ``box``:
+    separating axes, all 15 (each box's three and their nine cross products), so exact for
+    two boxes."""
+    Ra, Rb = T[:, :3, :3], box.T_world_box[:3, :3]
+    ha, hb = (hi - lo) / 2, box.half_extents
+    gap = box.T_world_box[:3, 3] - (Ra @ ((lo + hi) / 2) + T[:, :3, 3])  # (P, 3)
+    a_axes = np.swapaxes(Ra, 1, 2)  # (P, 3, 3): row k is Ra's column k
+    crosses = np.cross(a_axes[:, :, None, :], Rb.T[None, None, :, :]).reshape(len(T), 9, 3)
+    axes = np.concatenate([a_axes, np.broadcast_to(Rb.T, (len(T), 3, 3)), crosses], axis=1)
+    proj_a = np.abs(axes @ Ra) @ ha  # (P, 15)
+    proj_b = np.abs(axes @ Rb) @ hb
+    apart = np.abs((axes @ gap[:, :, None])[..., 0]) > proj_a + proj_b
+    apart &= (axes * axes).sum(axis=2) >= 1e-12  # parallel edges: not an axis
+    return ~apart.any(axis=1)
 
 
 def _frames(y: np.ndarray, n: int) -> list[np.ndarray]:
@@ -231,11 +232,10 @@ def _frames(y: np.ndarray, n: int) -> list[np.ndarray]:
     e1 = helper - (helper @ y) * y
     e1 /= np.linalg.norm(e1)
     e2 = np.cross(y, e1)
-    out = []
-    for phi in np.arange(n) * 2 * np.pi / n:
-        z = np.cos(phi) * e1 + np.sin(phi) * e2
-        out.append(np.column_stack([np.cross(y, z), y, z]))
-    return out
+    phi = np.arange(n) * 2 * np.pi / n
+    z = np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2  # (n, 3)
+    x = np.cos(phi)[:, None] * e2 - np.sin(phi)[:, None] * e1  # y x z, as y x e1 = e2
+    return list(np.stack([x, np.broadcast_to(y, z.shape), z], axis=2))
 
 
 def _score(R: np.ndarray, n1: np.ndarray, n2: np.ndarray, centre: np.ndarray,
@@ -293,12 +293,13 @@ def _pair_grasps(contacts: np.ndarray, normals: np.ndarray, hull: _Hull, support
     if -normals[0] @ y < cos_cone or normals[1] @ y < cos_cone:
         return []
     mid, w_open = contacts.mean(axis=0), min(MAX_OPENING, width + 2 * cfg.clearance)
+    poses = np.stack([make_transform(R, mid - depth * R[:, 2])
+                      for R in _frames(y, cfg.rotations) for depth in (0.0, 0.006)])
+    free = ~_collides(poses, w_open, hull, support_z, cfg, solid).reshape(-1, 2)
     out = []
-    for R in _frames(y, cfg.rotations):
-        for depth in (0.0, 0.006):
-            T = make_transform(R, mid - depth * R[:, 2])
-            if not _collides(T, w_open, hull, support_z, cfg, solid):
-                out.append(Grasp(T, contacts.copy(), width,
-                                 _score(R, normals[0], normals[1], mid, centroid)))
-                break
+    for k, row in enumerate(free):  # per rotation, the first depth that clears
+        if row.any():
+            T = poses[2 * k + int(np.argmax(row))]
+            out.append(Grasp(T, contacts.copy(), width,
+                             _score(T[:3, :3], normals[0], normals[1], mid, centroid)))
     return out

@@ -114,7 +114,7 @@ def test_boxes_overlap_is_exact_for_two_boxes():
         corner = box.corners()[rng.integers(8)]
         T = make_transform(R, corner + rng.normal(0, 0.02, 3))
         half = np.array([0.05, 0.004, 0.004]) * rng.uniform(0.5, 1.5, 3)
-        got.append(_boxes_overlap(T, -half, half, box))
+        got.append(bool(_boxes_overlap(T[None], -half, half, box)[0]))
         want.append(_overlap_by_lp(T, half, box))
     assert got == want
     assert 50 < sum(want) < 350  # both answers are exercised
@@ -137,7 +137,7 @@ def test_a_slab_over_the_supports_edge_is_grasped_under_its_rim():
         assert g.contacts[:, 0].min() > 0.12  # on the overhang
         grown = OrientedBox(support.T_world_box, support.half_extents + cfg.table_clearance)
         w_open = min(MAX_OPENING, g.width + 2 * cfg.clearance)
-        assert not any(_boxes_overlap(g.T_world_G, c - h, c + h, grown)
+        assert not any(_boxes_overlap(g.T_world_G[None], c - h, c + h, grown)[0]
                        for c, h in _boxes(w_open))
 
 
