@@ -171,24 +171,36 @@ def region_pixels(c: Candidates, region: OrientedBox | None, swept: bool = False
     :func:`p2p_models.object.conversion.place_from_pixel` makes it, before seating) puts the
     object as the agent models it inside ``region``, or, ``swept``, would with some shift
     along the view's direction (as seating moves it): :func:`in_region` for every pixel at
-    once (the object's extent in the region's frame is the same about every pixel's hit for
-    one view and grasp); None without a region. The instruction names the region, so
-    ranking only these pixels uses nothing more than the agent is told."""
+    once (:func:`region_masks`); None without a region. The instruction names the region,
+    so ranking only these pixels uses nothing more than the agent is told."""
+    masks = region_masks(c, region)
+    return None if masks is None else masks[int(swept)]
+
+
+def region_masks(c: Candidates, region: OrientedBox | None
+                 ) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(as_placed, swept)``, each (V, K, H, W) bool, in one pass (:func:`region_pixels`):
+    the object's extent in the region's frame is the same about every pixel's hit for one
+    view and grasp, and a placement lies in the region as placed where the range of shifts
+    along the view's direction that put it there (:func:`shift_range`) holds 0; None
+    without a region or without grasps."""
     if region is None or not c.grasps:
         return None
     inside = c.tsdf.inside_points()
     T_box_world = invert_transform(region.T_world_box)
     half = region.half_extents + REGION_TOL
-    out = np.zeros((len(c.views), len(c.grasps), *c.depths.shape[1:]), bool)
+    placed = np.zeros((len(c.views), len(c.grasps), *c.depths.shape[1:]), bool)
+    swept = placed.copy()
     for vi, (depth, T_world_V) in enumerate(zip(c.depths, c.views, strict=True)):
         lo, hi = _object_bounds(c, T_world_V, inside, T_box_world)
         points, uv = depth_to_world_points(depth, c.intrinsics, T_world_V)
         local = transform_points(T_box_world, points)[None]  # (1, N, 3)
-        d = T_box_world[:3, :3] @ T_world_V[:3, 2] if swept else np.zeros(3)
-        low, high = shift_range(local + lo[:, None], local + hi[:, None], d, half)  # (K, N)
+        low, high = shift_range(local + lo[:, None], local + hi[:, None],
+                                T_box_world[:3, :3] @ T_world_V[:3, 2], half)  # (K, N)
         uv = uv.astype(int)
-        out[vi][:, uv[:, 1], uv[:, 0]] = low <= high
-    return out
+        placed[vi][:, uv[:, 1], uv[:, 0]] = (low <= 0.0) & (high >= 0.0)
+        swept[vi][:, uv[:, 1], uv[:, 0]] = low <= high
+    return placed, swept
 
 
 def floor_pixels(c: Candidates, region: OrientedBox) -> np.ndarray:
@@ -216,10 +228,10 @@ def pixel_tiers(c: Candidates, region: OrientedBox | None) -> list[np.ndarray | 
     something). The swept pixels come after: ranked first, they halved round 10's
     successes on its training scenes (10 -> 5 of 32), its model having learnt from
     placements that start in the region."""
-    strict = region_pixels(c, region)
-    if strict is None:
+    masks = region_masks(c, region)
+    if masks is None:
         return [None]
-    swept = region_pixels(c, region, swept=True)
+    strict, swept = masks
     if not c.places_on_floor:
         return [strict, swept]
     floor = floor_pixels(c, region)[:, None]

@@ -179,7 +179,7 @@ class _Hull:
 
 
 def _collides(T: np.ndarray, width_open: float, hull: _Hull, support_z: float,
-                   cfg: GraspConfig, support: OrientedBox | None = None) -> np.ndarray:
+              cfg: GraspConfig, support: OrientedBox | None = None) -> np.ndarray:
     """(P,) bool, for each of the grasp poses ``T`` (P, 4, 4): whether fingers or palm, at the
     grasp or over the approach, meet the object's hull or come within ``table_clearance``
     of the support (the solid ``support`` where known, else the plane at ``support_z``).
@@ -202,14 +202,14 @@ def _collides(T: np.ndarray, width_open: float, hull: _Hull, support_z: float,
             hit |= _boxes_overlap(T, lo, hi, support)
             continue
         corners = centre + _UNIT_CORNERS * half
-        for shifted in (corners, corners - back):
+        for shifted in (corners, corners - back):  # at the grasp, at the approach's start
             z = R[:, 2] @ shifted.T + t[:, 2:3]  # (P, 8): the corners' world heights
             hit |= z.min(axis=1) < support_z + cfg.table_clearance
     return hit
 
 
 def _boxes_overlap(T: np.ndarray, lo: np.ndarray, hi: np.ndarray, box: OrientedBox
-                        ) -> np.ndarray:
+                   ) -> np.ndarray:
     """(P,) bool: whether the box [lo, hi] in each frame ``T`` (P, 4, 4) meets ``box``:
     separating axes, all 15 (each box's three and their nine cross products), so exact for
     two boxes."""
