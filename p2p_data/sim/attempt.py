@@ -163,12 +163,11 @@ def _line(T_end: np.ndarray, direction: np.ndarray, length: float, step: float
 
 def first_contact(env: SimEnv, movers: tuple[int, ...], others: list[int], tol: float
                   ) -> tuple[int, int, float] | None:
-    """The first (mover, other, penetration m) deeper than ``tol`` (m), or None."""
-    c = env.client
+    """The first (mover, other, penetration m) deeper than ``tol`` (m), or None: the true
+    penetration, pybullet's collision margins added back (:meth:`SimEnv.distance`)."""
     for a in movers:
         for b in others:
-            points = c.getClosestPoints(a, b, 0.0)
-            depth = -min((p[8] for p in points), default=0.0)
+            depth = -env.distance(a, b, 0.0)
             if depth > tol:
                 return a, b, depth
     return None
@@ -316,9 +315,7 @@ def _touch(run: _Run, T_pick: np.ndarray, touching: float = 5e-4) -> np.ndarray 
         hit = run.gripper_contact(exclude_object=True)
         if hit:
             return Execution("grasp_failed", f"approach hits body {hit[1]} ({hit[2]:.4f} m)")
-        gap = min((p[8] for b in gripper.bodies
-                   for p in env.client.getClosestPoints(b, run.obj, cfg.step + 0.001)),
-                  default=float("inf"))
+        gap = min(env.distance(b, run.obj, cfg.step + 0.001) for b in gripper.bodies)
         if gap <= touching:
             return T
         if left <= 0:

@@ -139,8 +139,7 @@ class Gripper(EndEffector):
     def finger_gap(self, body: int, finger: int) -> float:
         """Signed distance (m) from one finger to ``body`` (negative: penetrating); inf if
         farther than 5 cm."""
-        points = self.env.client.getClosestPoints(self.fingers[finger], body, 0.05)
-        return min((p[8] for p in points), default=float("inf"))
+        return self.env.distance(self.fingers[finger], body, 0.05)
 
     def close_on(self, body: int, gap: float = 2e-4, tol: float = 2e-4) -> float | None:
         """Close the jaws at the current pose until both fingers are ``gap`` (m) from ``body``.

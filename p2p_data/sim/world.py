@@ -17,6 +17,13 @@ file); :meth:`SimEnv.from_snapshot` rebuilds that world in a fresh client. pybul
 ``restoreState`` restores poses and velocities but not the collision pairs' bookkeeping, so a
 world that went through other contacts since saving steps differently afterwards (measured:
 2e-6 m after 200 steps); a rebuilt world always starts the same.
+
+Distances: pybullet grows every convex mesh shape (a URDF's ``<mesh>``, a convex part of
+:meth:`SimEnv.add_mesh`) by a collision margin of :data:`CONVEX_MARGIN` (1 mm) in
+``getClosestPoints``; boxes, spheres, cylinders and static concave meshes are exact. Measured:
+two 5 cm convex mesh cubes 10, 5, 1, 0 mm apart read 8, 3, -1, -2 mm. :meth:`SimEnv.distance`
+adds the margins back, so it is the true signed distance between the shapes (m; negative:
+penetration), which every collision check of this package uses.
 """
 
 from __future__ import annotations
@@ -51,6 +58,10 @@ RendererName = Literal["auto", "tiny", "egl"]
 
 # Where each renderer samples inside a pixel (see p2p_data.camera.gl_projection_matrix).
 _SAMPLE_OFFSET = {"tiny": (0.0, 0.0), "egl": GL_PIXEL_CENTRE}
+
+CONVEX_MARGIN = 0.001
+"""pybullet's collision margin of a convex mesh shape (m), by which ``getClosestPoints``
+reads short per convex shape (module docstring)."""
 
 
 @dataclass(frozen=True)
@@ -189,6 +200,8 @@ class SimEnv:
         # creation pose) in the body frame; we keep each body's offset and always speak of the
         # body frame.
         self._T_body_com: dict[int, np.ndarray] = {}
+        self._margin: dict[int, float] = {}
+        """Each body's collision margin (m) where it has convex mesh shapes."""
         self._recipe: list[tuple[str, tuple, dict, Any]] = []
         self._depth = 0
 
@@ -347,7 +360,10 @@ class SimEnv:
         vis = c.createVisualShape(pybullet.GEOM_MESH, fileName=visual_path, rgbaColor=list(rgba))
         if col < 0 or vis < 0:
             raise ValueError(f"pybullet could not load the mesh {visual_path}")
-        return self._add_body(col, vis, mass, T_world_body, friction)
+        body = self._add_body(col, vis, mass, T_world_body, friction)
+        if not (mass == 0.0 and len(collision_paths) == 1):
+            self._margin[body] = CONVEX_MARGIN
+        return body
 
     @_recorded
     def load_urdf(self, path: str | os.PathLike, T_world_body: np.ndarray | None = None,
@@ -360,6 +376,8 @@ class SimEnv:
         with _quiet_c_output():
             body = c.loadURDF(str(path), pos.tolist(), quat.tolist(), useFixedBase=fixed,
                               flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        if any(shape[2] == pybullet.GEOM_MESH for shape in c.getCollisionShapeData(body, -1)):
+            self._margin[body] = CONVEX_MARGIN  # the URDF importer's meshes are convex hulls
         info = c.getDynamicsInfo(body, -1)
         T_body_com = pose_to_matrix(info[3], info[4])
         if not np.allclose(T_body_com, np.eye(4)):
@@ -381,6 +399,7 @@ class SimEnv:
         """Remove a body from the world."""
         self.client.removeBody(body)
         self._T_body_com.pop(body, None)
+        self._margin.pop(body, None)
 
     @_recorded
     def set_rgba(self, body: int, rgba: Sequence[float]) -> None:
@@ -421,6 +440,20 @@ class SimEnv:
         """Ids of all bodies in the world, in creation order."""
         c = self.client
         return [c.getBodyUniqueId(i) for i in range(c.getNumBodies())]
+
+    def margin(self, body: int) -> float:
+        """The collision margin (m) by which pybullet grows ``body``'s shapes (module
+        docstring): :data:`CONVEX_MARGIN` for convex mesh shapes, 0 for exact ones."""
+        return self._margin.get(body, 0.0)
+
+    def distance(self, a: int, b: int, within: float) -> float:
+        """True signed distance (m) between bodies ``a`` and ``b`` (negative: penetration
+        depth), pybullet's collision margins added back; ``inf`` when farther than ``within``
+        (m)."""
+        grown = self.margin(a) + self.margin(b)
+        points = self.client.getClosestPoints(a, b, float(within))
+        d = min((p[8] for p in points), default=float("inf")) + grown
+        return d if d <= within else float("inf")
 
     # ----------------------------------------------------------------- state
     def pose(self, body: int) -> np.ndarray:

@@ -78,8 +78,12 @@ class PlannerConfig:
     roof_gap: float = 0.005
     support_tol: float = 0.003
     min_support: float = 0.006
-    gap: float = 0.004
-    wall_gap: float = 0.001
+    gap: float = 0.006
+    """True clearance (m, :meth:`p2p_data.sim.world.SimEnv.distance`) from the clutter: the
+    4 mm of pybullet's margin-grown distance that earlier versions asked for, both bodies
+    being convex meshes."""
+    wall_gap: float = 0.002
+    """True clearance (m) from a fixed body (boxes: one margin, the object's, before)."""
     sweep_step: float = 0.01
     positions: int = 24
     max_pairs: int = 600
@@ -201,11 +205,10 @@ class _Checker:
         self.walls = [b for b in self.others if b not in self.clutter]
 
     def distance(self, body: int, reach: float, others: list[int] | None = None) -> float:
-        """The body's distance (m) to the nearest other body, capped at ``reach``."""
-        c = self.env.client
-        d = [p[8] for o in (self.others if others is None else others)
-             for p in c.getClosestPoints(body, o, reach)]
-        return float(min(d, default=reach))
+        """The body's true distance (m) to the nearest other body (:meth:`SimEnv.distance`),
+        capped at ``reach``."""
+        bodies = self.others if others is None else others
+        return float(min([reach, *(self.env.distance(body, o, reach) for o in bodies)]))
 
     def _clear_at(self, T_world_obj: np.ndarray) -> float | None:
         """The object's distance (m, capped at 2 cm) to the clutter at ``T_world_obj``, or

@@ -225,6 +225,10 @@ def _colour(rng: np.random.Generator) -> tuple[float, float, float, float]:
 
 
 def _clear(env: SimEnv, body: int, others: list[int], gap: float) -> bool:
+    """Whether ``body`` is farther than ``gap`` (m) from every other body, measured as pybullet
+    reports it: its convex shapes grown by their margins (:data:`p2p_data.sim.world.
+    CONVEX_MARGIN`), so the true gap is up to 2 mm wider. Kept so every seed builds the scene
+    it always built."""
     c = env.client
     return not any(c.getClosestPoints(body, o, gap) for o in others)
 

@@ -40,3 +40,24 @@ def test_path_covers_approach_lift_and_insertion():
     assert insertion[:, 1].max() == pytest.approx(0.2)
     with pytest.raises(ConfigError, match="on_contact"):
         AttemptConfig(on_contact="ignore")
+
+
+@pytest.mark.parametrize("gap, touching", [(0.0005, False), (0.0, False), (-0.0005, False),
+                                           (-0.0015, True)])
+def test_a_contact_is_a_penetration_deeper_than_the_tolerance(tmp_path, gap, touching):
+    """Two convex mesh cubes (pybullet grows each by 1 mm): 0.5 mm apart, touching or 0.5 mm
+    into each other is no collision at ``contact_tol`` 1 mm; 1.5 mm into each other is."""
+    import trimesh
+
+    from p2p_data.sim.attempt import first_contact
+    from p2p_data.sim.world import SimEnv
+    path = tmp_path / "cube.obj"
+    trimesh.creation.box(extents=[0.05] * 3).export(path)
+    with SimEnv() as env:
+        a = env.add_mesh(str(path), [str(path)], make_transform(translation=(0, 0, 0.5)), 0.1)
+        b = env.add_mesh(str(path), [str(path)], make_transform(translation=(0.05 + gap, 0,
+                                                                                0.5)), 0.1)
+        hit = first_contact(env, (a,), [b], AttemptConfig().contact_tol)
+        assert (hit is not None) == touching
+        if touching:
+            assert hit[2] == pytest.approx(-gap, abs=1e-4)

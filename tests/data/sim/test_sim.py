@@ -230,3 +230,45 @@ def test_rebuilt_worlds_step_alike_whatever_the_original_went_through():
                 world.step(300)
                 runs.append(_state(world, boxes))
         assert runs[0] == runs[1]
+
+
+def _cube_urdf(tmp_path, half: float) -> str:
+    """A URDF cube whose collision is a mesh (pybullet makes it a convex hull)."""
+    path = tmp_path / "cube.obj"
+    trimesh.creation.box(extents=[2 * half] * 3).export(path)
+    urdf = tmp_path / "cube.urdf"
+    urdf.write_text(f"""<robot name="cube"><link name="base">
+  <inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/>
+  </inertial>
+  <collision><geometry><mesh filename="{path}"/></geometry></collision></link></robot>""")
+    return str(urdf)
+
+
+@pytest.mark.parametrize("gap", [0.005, 0.001, 0.0, -0.001])
+def test_distance_is_the_true_gap_whatever_the_shapes(tmp_path, gap):
+    half = 0.025
+    obj = tmp_path / "cube.obj"
+    trimesh.creation.box(extents=[2 * half] * 3).export(obj)
+    with SimEnv() as env:
+        at = [make_transform(translation=(x, 0.0, 0.5)) for x in (0.0, 2 * half + gap)]
+        urdf = env.load_urdf(_cube_urdf(tmp_path, half), at[0])
+        convex = env.add_mesh(str(obj), [str(obj)], at[1], mass=0.1)
+        box = env.add_box([half] * 3, at[1] @ make_transform(translation=(0, 0.3, 0)))
+        concave = env.add_mesh(str(obj), [str(obj)], at[1] @ make_transform(
+            translation=(0, -0.3, 0)))
+        shifted = env.load_urdf(_cube_urdf(tmp_path, half), make_transform(translation=(0.0, 0.3,
+                                                                                       0.5)))
+        other = env.load_urdf(_cube_urdf(tmp_path, half), make_transform(translation=(0.0, -0.3,
+                                                                                     0.5)))
+        assert env.margin(urdf) == env.margin(convex) == 0.001
+        assert env.margin(box) == env.margin(concave) == 0.0
+        for a, b, margins in ((urdf, convex, 0.002), (shifted, box, 0.001),
+                              (other, concave, 0.001)):
+            raw = min(p[8] for p in env.client.getClosestPoints(a, b, 0.05))
+            assert raw == pytest.approx(gap - margins, abs=1e-4)  # pybullet's grown shapes
+            assert env.distance(a, b, 0.05) == pytest.approx(gap, abs=1e-4)
+            assert env.distance(b, a, 0.05) == pytest.approx(gap, abs=1e-4)
+        assert env.distance(urdf, convex, gap - 1e-4) == float("inf")
+        rebuilt = SimEnv.from_snapshot(env.snapshot())
+        with rebuilt:
+            assert rebuilt.distance(urdf, convex, 0.05) == pytest.approx(gap, abs=1e-4)

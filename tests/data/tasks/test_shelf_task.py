@@ -12,6 +12,7 @@ from p2p_data.sim.world import SimEnv
 from p2p_data.tasks import get_task, observe, run_attempt
 from p2p_data.tasks.agent_input import from_scene
 from p2p_data.tasks.explorer import ExplorerConfig, explore, feasible_grasps
+from p2p_data.tasks.shelf_planner import demonstrate
 from p2p_data.tasks.shelf_scene import ShelfTaskConfig, build_shelf_scene
 
 TRAIN_SEED = episode_seed(0, "shelf", "train", 1)
@@ -125,14 +126,16 @@ def test_placement_outside_the_ball_is_unreachable(library, grasp):
     assert out.reason == "unreachable"
 
 
-def test_explorer_success_replays_in_a_rebuilt_scene(scene, library):
-    results = explore(scene, np.random.default_rng(1), 30)
-    reasons = {o.reason for _, o in results}
-    assert reasons <= {"success", "collision", "unstable", "outside_target", "displaced_others",
-                       "grasp_failed"}
-    good = [(a, o) for a, o in results if o.reward == 1]
-    assert good, f"no success in 30 explorer attempts: {[o.reason for _, o in results]}"
-    attempt, outcome = good[0]
+def test_explorer_attempts_are_scored_and_a_success_replays_in_a_rebuilt_scene(scene, library):
+    results = explore(scene, np.random.default_rng(1), 12)
+    assert len(results) == 12
+    assert {o.reason for _, o in results} <= {"success", "collision", "unstable",
+                                              "outside_target", "displaced_others",
+                                              "grasp_failed"}
+    # random attempts succeed a few times in a hundred; the planner's success stands in
+    attempt, _ = demonstrate(scene)
+    outcome = run_attempt(scene, attempt)
+    assert outcome.reward == 1, outcome
     again = run_attempt(scene, attempt)  # same env, from the saved state
     assert again == outcome
     with SimEnv() as env:  # a new world built from the seed alone
