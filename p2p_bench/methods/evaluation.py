@@ -14,7 +14,9 @@ success (0/1), the outcome's reason (:data:`p2p_data.store.schema.REASONS`, or
 :data:`p2p_bench.methods.rollout.NO_PLACEMENT`), the decision time (s), and the task's
 second criterion (:data:`CRITERIA`): Ravens' looser one for block insertion
 (``ravens_success``), the strict one for the shelf (``strict_success``: no gripper contact
-either), empty elsewhere. Rows go to a CSV, with the run's config beside it
+either), empty elsewhere; and ``detail``, what the outcome measured (:func:`outcome_detail`:
+which bodies met and how deep, how far a grasped object slipped, how far a released one
+moved), for reading where success is lost. Rows go to a CSV, with the run's config beside it
 (``.json``: the config, and the SHA-256 of the checkpoint and of the shell UNet decided
 with, so a row names the bytes it came from whatever path they are at later), and the
 summary gives the success rate with its 95% Wilson interval.
@@ -58,9 +60,10 @@ METHODS = tuple(REGISTRY)
 order); ``oracle`` and ``oracle-choice`` (:mod:`p2p_bench.methods.oracle`) need no
 checkpoint."""
 COLUMNS = ("method", "table", "setting", "n_demos", "train_seed", "episode", "episode_seed",
-           "success", "reason", "decision_s", "ravens_success", "strict_success")
-LEGACY_COLUMNS = COLUMNS[:-1]
-"""Rows written before ``strict_success`` (2026-12-21): read with it empty."""
+           "success", "reason", "decision_s", "ravens_success", "strict_success", "detail")
+LEGACY_COLUMNS = (COLUMNS[:-2], COLUMNS[:-1])
+"""Headers of rows written before ``strict_success`` (2026-12-21) and before ``detail``
+(2026-12-23): read with those empty."""
 CRITERIA = ("ravens_success", "strict_success")
 """A task's second criterion beside ``success``, from the outcome's details where it has one
 (block insertion: Ravens' looser one; the shelf: the strict one, no gripper contact either);
@@ -126,7 +129,7 @@ def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool
     run = {"eval": to_dict(cfg), "checkpoint_sha256": _sha(checkpoint),
            "shell_sha256": _sha(cfg.shell_checkpoint)}
     journal = Journal(journal_path(Path(out)), run)
-    rows = journal.rows[:cfg.episodes]
+    rows = [{"detail": "", **r} for r in journal.rows[:cfg.episodes]]
     bar = tqdm(range(len(rows), cfg.episodes), desc=f"evaluate {cfg.task} {gen.setting}",
                unit="ep", disable=not progress, initial=len(rows), total=cfg.episodes)
     for i in bar:
@@ -141,7 +144,8 @@ def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool
                      "train_seed": ckpt["seeds"].get("train", ""), "episode": i,
                      "episode_seed": seed, "success": int(r.success), "reason": r.reason,
                      "decision_s": round(r.decision_s, 3),
-                     **{k: "" if k not in details else int(details[k]) for k in CRITERIA}})
+                     **{k: "" if k not in details else int(details[k]) for k in CRITERIA},
+                     "detail": outcome_detail(details)})
         journal.append(rows[-1])
         bar.set_postfix(success=f"{sum(x['success'] for x in rows)}/{len(rows)}")
     write_rows(out, rows, {"eval": run["eval"],
@@ -154,6 +158,20 @@ def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool
                            "resumed_episodes": min(len(journal.rows), cfg.episodes)})
     journal.path.unlink(missing_ok=True)
     return rows
+
+
+def outcome_detail(details: dict[str, Any]) -> str:
+    """One line of what an outcome measured: the execution's own text (contacts with body
+    ids and depth in m, slip), else the released object's motion (m, degrees); a virtual
+    gripper's recorded contact after a ``;``."""
+    text = str(details.get("detail", ""))
+    if not text and "moved" in details:
+        text = f"moved {details['moved']:.4f} m, turned {details['turned_deg']:.1f} deg"
+        if "others_moved" in details:
+            text += (f"; others moved {details['others_moved']:.4f} m, turned "
+                     f"{details['others_turned_deg']:.1f} deg")
+    touched = details.get("gripper_contact", "")
+    return f"{text}; {touched}" if touched else text
 
 
 def journal_path(out: Path) -> Path:

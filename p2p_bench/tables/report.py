@@ -121,11 +121,12 @@ def read_rows(runs: Path) -> tuple[list[dict[str, str]], dict[tuple[str, str, st
     for path in sorted(root.rglob("*.csv")):
         with open(path, newline="") as f:
             reader = csv.DictReader(f, restval="")
-            if tuple(reader.fieldnames or ()) not in (ROW_COLUMNS, LEGACY_COLUMNS):
+            if tuple(reader.fieldnames or ()) not in (ROW_COLUMNS, *LEGACY_COLUMNS):
                 raise UserError(f"{path} is not a file of result rows: its header is "
                                 f"{reader.fieldnames}, expected {list(ROW_COLUMNS)}")
             for row in reader:
                 row.setdefault("strict_success", "")
+                row.setdefault("detail", "")
                 key = tuple(row[k] for k in ("method", "table", "setting", "n_demos",
                                               "train_seed", "episode_seed"))
                 if key in seen:

@@ -483,3 +483,17 @@ def test_a_cut_off_evaluation_resumes_after_its_last_finished_episode(tmp_path, 
     seeds.clear()
     ev.evaluate(cfg, None, out, progress=False)
     assert len(seeds) == 3 and ev.journal_path(out).with_suffix(".jsonl.stale").exists()
+
+
+def test_outcome_detail_names_what_was_measured():
+    from p2p_bench.methods.evaluation import outcome_detail
+    hit = "body 7 hits body 9 at pre-place (0.0443 m)"
+    assert outcome_detail({"detail": hit, "strict_success": False, "gripper_contact": ""}) == hit
+    moved = {"moved": 0.0307, "turned_deg": 23.62, "strict_success": False,
+             "gripper_contact": "gripper touches body 9 while retracting (0.0015 m)"}
+    assert outcome_detail(moved) == ("moved 0.0307 m, turned 23.6 deg; gripper touches body 9 "
+                                     "while retracting (0.0015 m)")
+    ok = {"moved": 0.01, "turned_deg": 1.0, "others_moved": 2e-6, "others_turned_deg": 0.0}
+    assert outcome_detail(ok) == "moved 0.0100 m, turned 1.0 deg; others moved 0.0000 m, " \
+                                 "turned 0.0 deg"
+    assert outcome_detail({}) == ""

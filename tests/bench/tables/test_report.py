@@ -192,9 +192,10 @@ def test_rows_written_before_strict_success_are_read_with_it_empty(tmp_path):
     path = tmp_path / "runs" / "rows" / B / "old.csv"
     path.parent.mkdir(parents=True)
     with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=LEGACY_COLUMNS, extrasaction="ignore")
+        w = csv.DictWriter(f, fieldnames=LEGACY_COLUMNS[0], extrasaction="ignore")
         w.writeheader()
         w.writerows(_rows("pick2place", B, "id", 10, 0, 2, 3))
     rows, _ = read_rows(tmp_path / "runs")
     assert [r["strict_success"] for r in rows] == ["", "", ""]
+    assert [r["detail"] for r in rows] == ["", "", ""]
     assert [r["success"] for r in rows] == ["1", "1", "0"]
