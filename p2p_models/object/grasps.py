@@ -186,26 +186,51 @@ def _collides(T: np.ndarray, width_open: float, hull: _Hull, support_z: float,
     The hull test is by separating axes: the box's three axes and the hull's face normals
     (edge-edge axes are left out, so a miss can be reported as a hit, never the other way
     round)."""
-    R, t = T[:, :3, :3], T[:, :3, 3]
     back = np.array([0.0, 0.0, cfg.approach])
-    local = (hull.vertices[None] - t[:, None]) @ R  # (P, V, 3): in each pose's frame
+    boxes = [(centre - half - back, centre + half, centre, half)
+             for centre, half in _boxes(width_open)]  # swept over the approach
+    hit = _support_hits(T, boxes, back, support_z, cfg, support)
+    todo = np.flatnonzero(~hit)  # the hull tests only where they can change the answer
+    R, t = T[todo, :3, :3], T[todo, :3, 3]
+    local = (hull.vertices[None] - t[:, None]) @ R  # (P', V, 3): in each pose's frame
     l_min, l_max = local.min(axis=1), local.max(axis=1)
-    hit = np.zeros(len(T), bool)
-    for centre, half in _boxes(width_open):
-        lo, hi = centre - half - back, centre + half
+    met = np.zeros(len(todo), bool)
+    for lo, hi, _, _ in boxes:
         near = ~(np.any(l_max < lo, axis=1) | np.any(l_min > hi, axis=1))
-        box = (lo + hi) / 2 + _UNIT_CORNERS * (hi - lo) / 2
-        corners = box @ np.swapaxes(R, 1, 2) + t[:, None]  # (P, 8, 3), world
-        outside = corners @ hull.planes[:, :3].T + hull.planes[:, 3] > 0  # (P, 8, F)
-        hit |= near & ~np.any(outside.all(axis=1), axis=1)
+        k = np.flatnonzero(near & ~met)
+        met[k] = ~_face_separates(R[k], t[k], lo, hi, hull)
+    hit[todo] = met
+    return hit
+
+
+def _support_hits(T: np.ndarray, boxes: list[tuple[np.ndarray, ...]], back: np.ndarray,
+                  support_z: float, cfg: GraspConfig, support: OrientedBox | None
+                  ) -> np.ndarray:
+    """(P,) bool: whether a box ``(lo, hi, centre, half)`` (the gripper's frame, swept over
+    the approach) meets the solid ``support``, or, without one, whether a box at the grasp
+    or at the approach's start comes within ``table_clearance`` of the plane at
+    ``support_z``."""
+    hit = np.zeros(len(T), bool)
+    for lo, hi, centre, half in boxes:
         if support is not None:
             hit |= _boxes_overlap(T, lo, hi, support)
             continue
         corners = centre + _UNIT_CORNERS * half
         for shifted in (corners, corners - back):  # at the grasp, at the approach's start
-            z = R[:, 2] @ shifted.T + t[:, 2:3]  # (P, 8): the corners' world heights
+            z = T[:, 2, :3] @ shifted.T + T[:, 2:3, 3]  # (P, 8): the corners' world heights
             hit |= z.min(axis=1) < support_z + cfg.table_clearance
     return hit
+
+
+def _face_separates(R: np.ndarray, t: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                    hull: _Hull) -> np.ndarray:
+    """(P,) bool: whether the box [lo, hi] in each frame (``R`` (P, 3, 3), ``t`` (P, 3)) lies
+    wholly outside one of the hull's face planes: its nearest corner to the plane,
+    ``n . c - sum_k |n . R_k| h_k + d`` for centre ``c`` and half extents ``h``, is outside."""
+    n, d = hull.planes[:, :3], hull.planes[:, 3]
+    centre = R @ ((lo + hi) / 2) + t  # (P, 3), world
+    reach = np.abs(n @ R) @ ((hi - lo) / 2)  # (P, F): the box's extent along each normal
+    return np.any(centre @ n.T + d - reach > 0, axis=1)
 
 
 def _boxes_overlap(T: np.ndarray, lo: np.ndarray, hi: np.ndarray, box: OrientedBox

@@ -8,7 +8,14 @@ from scipy.optimize import linprog
 from p2p_data.camera import Intrinsics, look_at
 from p2p_data.geometry import OrientedBox, invert_transform, make_transform, rotation_angle_deg
 from p2p_data.sim.gripper import MAX_OPENING
-from p2p_models.object.grasps import GraspConfig, _boxes, _boxes_overlap, sample_grasps
+from p2p_models.object.grasps import (
+    GraspConfig,
+    _boxes,
+    _boxes_overlap,
+    _collides,
+    _Hull,
+    sample_grasps,
+)
 from p2p_models.object.shell import render_shell
 
 HALF = np.array([0.03, 0.02, 0.05])  # a 6 x 4 x 10 cm box standing on the floor
@@ -118,6 +125,48 @@ def test_boxes_overlap_is_exact_for_two_boxes():
         want.append(_overlap_by_lp(T, half, box))
     assert got == want
     assert 50 < sum(want) < 350  # both answers are exercised
+
+
+def _collides_one(T, width_open, hull, support_z, cfg, support):
+    """The documented test for one pose, box by box: each box (swept over the approach) meets
+    the hull unless the hull's vertices lie beyond one of its faces, or all 8 corners beyond
+    one of the hull's face planes; the support as in :func:`_collides`."""
+    back = np.array([0.0, 0.0, cfg.approach])
+    unit = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+    local = (hull.vertices - T[:3, 3]) @ T[:3, :3]
+    for centre, half in _boxes(width_open):
+        lo, hi = centre - half - back, centre + half
+        corners = ((lo + hi) / 2 + unit * (hi - lo) / 2) @ T[:3, :3].T + T[:3, 3]
+        beyond_box = np.any(local.max(axis=0) < lo) or np.any(local.min(axis=0) > hi)
+        beyond_face = np.any(np.all(corners @ hull.planes[:, :3].T + hull.planes[:, 3] > 0,
+                                    axis=0))
+        if not beyond_box and not beyond_face:
+            return True
+        if support is not None and _boxes_overlap(T[None], lo, hi, support)[0]:
+            return True
+        if support is None:
+            for c in (centre + unit * half, centre + unit * half - back):
+                if (c @ T[:3, :3].T + T[:3, 3])[:, 2].min() < support_z + cfg.table_clearance:
+                    return True
+    return False
+
+
+@pytest.mark.parametrize("with_support", [True, False])
+def test_batched_collision_check_equals_the_pose_by_pose_one(with_support):
+    """300 poses about a random convex cloud resting on a support: the batched check (support
+    first, the hull tests only where still open) gives the pose-by-pose answer."""
+    rng = np.random.default_rng(1)
+    cloud = rng.normal(size=(300, 3)) * [0.03, 0.02, 0.025] + [0.0, 0.0, 0.03]
+    hull, cfg = _Hull.of(cloud, 0.002), GraspConfig()
+    support = OrientedBox(make_transform(translation=(0.0, 0.0, -0.02)),
+                          np.array([0.15, 0.15, 0.02])) if with_support else None
+    lift = np.array([0.0, 0.0, 0.04])
+    T = np.stack([make_transform(trimesh.transformations.random_rotation_matrix(
+        rng.random(3))[:3, :3], rng.normal(0, 0.15, 3) + lift) for _ in range(300)])
+    got = _collides(T, 0.06, hull, 0.0, cfg, support)
+    want = [_collides_one(x, 0.06, hull, 0.0, cfg, support) for x in T]
+    assert got.tolist() == want
+    assert 30 < sum(want) < 270  # both answers are exercised
 
 
 def test_a_slab_over_the_supports_edge_is_grasped_under_its_rim():
