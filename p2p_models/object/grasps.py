@@ -19,17 +19,20 @@ the support it stands on. Output: up to K diverse grasps ``T_world_G`` (gripper 
 3. **Poses**: ``rotations`` approach directions ``z`` about ``y`` (evenly spaced), ``x = y x z``,
    the TCP at the contacts' midpoint (pads centred 10 mm behind the fingertips), or 6 mm
    further out along ``-z`` when that is what clears the support.
-4. **Collision checks**, with the jaws opened to the width plus ``2 * clearance`` (at most
-   ``MAX_OPENING``): neither finger nor the palm, nor the space they sweep over the last
-   ``approach`` m of the approach, meets the convex hull of the shell points grown by
-   ``hull_margin`` (the tasks simulate objects by their convex hulls, so a finger reaching
-   into a concavity, a mug's handle, would hit there); nor the support: where the task
-   knows the support's solid (``support``, the shelf's side table) the fingers and palm,
-   swept the same way, stay out of it grown by ``table_clearance``, so a finger may reach
-   under the rim of an object that overhangs the support's edge (a wide plate or bowl
-   offers no other pair within the jaws' opening); else the support is a plane without end
-   at ``support_z``, and every corner of the fingers and palm stays ``table_clearance``
-   above it, at the grasp and at the start of the approach.
+4. **Collision checks** of the motion the simulator makes (:mod:`p2p_data.sim.attempt`):
+   the palm and the fingers with the jaws fully open (``MAX_OPENING``) over the last
+   ``approach`` m of the approach, then each finger's travel at the grasp as the jaws close
+   to the width plus ``2 * clearance`` (before 2026-12-23 all was checked with the jaws
+   open to that width only: a tilted closing axis then put the lower finger of the fully
+   open jaws into the table as the simulator approached). None of these boxes meets the
+   convex hull of the shell points grown by ``hull_margin`` (the tasks simulate objects by
+   their convex hulls, so a finger reaching into a concavity, a mug's handle, would hit
+   there); nor the support: where the task knows the support's solid (``support``, the
+   shelf's side table) they stay out of it grown by ``table_clearance``, so a finger may
+   reach under the rim of an object that overhangs the support's edge (a wide plate or
+   bowl offers no other pair within the jaws' opening); else the support is a plane
+   without end at ``support_z``, and every corner of them stays ``table_clearance`` above
+   it.
 5. **Score** in [0, 1]: ``0.5 * antipodality`` (mean cosine of the normals to the closing
    axis) ``+ 0.3 * centring`` (1 at the shell's centroid, 0 at 5 cm off it, so gravity
    twists the grasp little) ``+ 0.2 * downness`` (how far ``z`` points down; top grasps
@@ -68,7 +71,8 @@ class GraspConfig:
     friction: float = 0.6
     cone_scale: float = 0.8
     clearance: float = 0.008
-    """Jaw opening beyond the contacts' width, per side, when it fits in ``MAX_OPENING``."""
+    """Jaw opening beyond the contacts' width, per side, down to which the closing fingers'
+    travel is checked (module docstring, step 4)."""
     min_clearance: float = 0.002
     """The least opening beyond the width, per side: wider contacts are not grasped."""
     approach: float = 0.10
@@ -151,12 +155,21 @@ def _partner(i: int, axis: np.ndarray, points: np.ndarray, normals: np.ndarray,
     return int(np.flatnonzero(ok)[np.argmin(t[ok])]) if ok.any() else None
 
 
-def _boxes(width_open: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(centre, half extents) of palm and fingers in G for a jaw opening."""
-    fy = width_open / 2 + FINGER_HALF[1]
-    return [(np.array([0.0, 0.0, PALM_Z]), np.array(PALM_HALF)),
-            (np.array([0.0, fy, FINGER_Z]), np.array(FINGER_HALF)),
-            (np.array([0.0, -fy, FINGER_Z]), np.array(FINGER_HALF))]
+def _boxes(width_open: float, approach: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(lo, hi) corners of the boxes in G the gripper sweeps to grasp (module docstring,
+    step 4): the palm and both fingers, the jaws fully open (``MAX_OPENING``: the simulator
+    approaches so, :mod:`p2p_data.sim.attempt`), over the last ``approach`` m; then, at the
+    grasp, each finger's travel as the jaws close from fully open to ``width_open``."""
+    back = np.array([0.0, 0.0, approach])
+    fh, palm = np.array(FINGER_HALF), np.array([0.0, 0.0, PALM_Z])
+    out = [(palm - PALM_HALF - back, palm + PALM_HALF)]
+    for sign in (1.0, -1.0):
+        c = np.array([0.0, sign * (MAX_OPENING / 2 + fh[1]), FINGER_Z])
+        out.append((c - fh - back, c + fh))
+        inner, outer = sign * width_open / 2, sign * (MAX_OPENING / 2 + 2 * fh[1])
+        out.append((np.array([-fh[0], min(inner, outer), FINGER_Z - fh[2]]),
+                    np.array([fh[0], max(inner, outer), FINGER_Z + fh[2]])))
+    return out
 
 
 _UNIT_CORNERS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
@@ -186,16 +199,14 @@ def _collides(T: np.ndarray, width_open: float, hull: _Hull, support_z: float,
     The hull test is by separating axes: the box's three axes and the hull's face normals
     (edge-edge axes are left out, so a miss can be reported as a hit, never the other way
     round)."""
-    back = np.array([0.0, 0.0, cfg.approach])
-    boxes = [(centre - half - back, centre + half, centre, half)
-             for centre, half in _boxes(width_open)]  # swept over the approach
-    hit = _support_hits(T, boxes, back, support_z, cfg, support)
+    boxes = _boxes(width_open, cfg.approach)
+    hit = _support_hits(T, boxes, support_z, cfg, support)
     todo = np.flatnonzero(~hit)  # the hull tests only where they can change the answer
     R, t = T[todo, :3, :3], T[todo, :3, 3]
     local = (hull.vertices[None] - t[:, None]) @ R  # (P', V, 3): in each pose's frame
     l_min, l_max = local.min(axis=1), local.max(axis=1)
     met = np.zeros(len(todo), bool)
-    for lo, hi, _, _ in boxes:
+    for lo, hi in boxes:
         near = ~(np.any(l_max < lo, axis=1) | np.any(l_min > hi, axis=1))
         k = np.flatnonzero(near & ~met)
         met[k] = ~_face_separates(R[k], t[k], lo, hi, hull)
@@ -203,22 +214,20 @@ def _collides(T: np.ndarray, width_open: float, hull: _Hull, support_z: float,
     return hit
 
 
-def _support_hits(T: np.ndarray, boxes: list[tuple[np.ndarray, ...]], back: np.ndarray,
+def _support_hits(T: np.ndarray, boxes: list[tuple[np.ndarray, np.ndarray]],
                   support_z: float, cfg: GraspConfig, support: OrientedBox | None
                   ) -> np.ndarray:
-    """(P,) bool: whether a box ``(lo, hi, centre, half)`` (the gripper's frame, swept over
-    the approach) meets the solid ``support``, or, without one, whether a box at the grasp
-    or at the approach's start comes within ``table_clearance`` of the plane at
-    ``support_z``."""
+    """(P,) bool: whether a swept box ``(lo, hi)`` (the gripper's frame) meets the solid
+    ``support``, or, without one, whether a corner of it comes within ``table_clearance``
+    of the plane at ``support_z``."""
     hit = np.zeros(len(T), bool)
-    for lo, hi, centre, half in boxes:
+    for lo, hi in boxes:
         if support is not None:
             hit |= _boxes_overlap(T, lo, hi, support)
             continue
-        corners = centre + _UNIT_CORNERS * half
-        for shifted in (corners, corners - back):  # at the grasp, at the approach's start
-            z = T[:, 2, :3] @ shifted.T + T[:, 2:3, 3]  # (P, 8): the corners' world heights
-            hit |= z.min(axis=1) < support_z + cfg.table_clearance
+        corners = (lo + hi) / 2 + _UNIT_CORNERS * (hi - lo) / 2
+        z = T[:, 2, :3] @ corners.T + T[:, 2:3, 3]  # (P, 8): the corners' world heights
+        hit |= z.min(axis=1) < support_z + cfg.table_clearance
     return hit
 
 

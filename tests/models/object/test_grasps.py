@@ -128,14 +128,12 @@ def test_boxes_overlap_is_exact_for_two_boxes():
 
 
 def _collides_one(T, width_open, hull, support_z, cfg, support):
-    """The documented test for one pose, box by box: each box (swept over the approach) meets
-    the hull unless the hull's vertices lie beyond one of its faces, or all 8 corners beyond
-    one of the hull's face planes; the support as in :func:`_collides`."""
-    back = np.array([0.0, 0.0, cfg.approach])
+    """The documented test for one pose, box by box (:func:`_boxes`): a box meets the hull
+    unless the hull's vertices lie beyond one of its faces, or all 8 corners beyond one of
+    the hull's face planes; it meets the support as in :func:`_collides`."""
     unit = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
     local = (hull.vertices - T[:3, 3]) @ T[:3, :3]
-    for centre, half in _boxes(width_open):
-        lo, hi = centre - half - back, centre + half
+    for lo, hi in _boxes(width_open, cfg.approach):
         corners = ((lo + hi) / 2 + unit * (hi - lo) / 2) @ T[:3, :3].T + T[:3, 3]
         beyond_box = np.any(local.max(axis=0) < lo) or np.any(local.min(axis=0) > hi)
         beyond_face = np.any(np.all(corners @ hull.planes[:, :3].T + hull.planes[:, 3] > 0,
@@ -144,11 +142,35 @@ def _collides_one(T, width_open, hull, support_z, cfg, support):
             return True
         if support is not None and _boxes_overlap(T[None], lo, hi, support)[0]:
             return True
-        if support is None:
-            for c in (centre + unit * half, centre + unit * half - back):
-                if (c @ T[:3, :3].T + T[:3, 3])[:, 2].min() < support_z + cfg.table_clearance:
-                    return True
+        if support is None and corners[:, 2].min() < support_z + cfg.table_clearance:
+            return True
     return False
+
+
+def test_the_fully_open_jaws_of_a_tilted_grasp_are_checked_against_the_table():
+    """A top grasp closing 30 degrees off level, set so that with the jaws open to a 30 mm
+    width plus clearance (46 mm) the lower finger is 8 mm over the table: fully open
+    (85 mm), as the simulator approaches, the same finger reaches below it."""
+    from p2p_data.sim.gripper import FINGER_HALF, FINGER_Z
+    tilt = np.radians(30)
+    y = np.array([np.cos(tilt), 0.0, -np.sin(tilt)])  # the +y finger is the lower one
+    z = np.array([0.0, 0.0, -1.0]) - (-np.sin(tilt)) * y  # down, square to y
+    z /= np.linalg.norm(z)
+    R = np.stack([np.cross(y, z), y, z], axis=1)
+    unit = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+
+    def lowest(opening):
+        c = np.array([0.0, opening / 2 + FINGER_HALF[1], FINGER_Z]) + unit * FINGER_HALF
+        return (c @ R.T)[:, 2].min()
+
+    T = make_transform(R, (0.0, 0.0, 0.008 - lowest(0.046)))
+    assert lowest(MAX_OPENING) + T[2, 3] < 0.0  # the case in point: into the table
+    far = _Hull.of(np.random.default_rng(0).normal(size=(50, 3)) * 0.001 + 5.0, 0.0)
+    cfg = GraspConfig()
+    assert _collides(T[None], 0.046, far, 0.0, cfg)[0]
+    T_high = T.copy()
+    T_high[2, 3] += -lowest(MAX_OPENING) - T[2, 3] + 0.02  # fully open 2 cm over the table
+    assert not _collides(T_high[None], 0.046, far, 0.0, cfg)[0]
 
 
 @pytest.mark.parametrize("with_support", [True, False])
@@ -186,8 +208,8 @@ def test_a_slab_over_the_supports_edge_is_grasped_under_its_rim():
         assert g.contacts[:, 0].min() > 0.12  # on the overhang
         grown = OrientedBox(support.T_world_box, support.half_extents + cfg.table_clearance)
         w_open = min(MAX_OPENING, g.width + 2 * cfg.clearance)
-        assert not any(_boxes_overlap(g.T_world_G[None], c - h, c + h, grown)[0]
-                       for c, h in _boxes(w_open))
+        assert not any(_boxes_overlap(g.T_world_G[None], lo, hi, grown)[0]
+                       for lo, hi in _boxes(w_open, cfg.approach))
 
 
 def test_shell_grasps_lift_objects_in_the_simulator():
