@@ -110,10 +110,6 @@ class Task(ABC):
     ``a_insert``, where any contact on the way fails (the shelf): the object's surface lies
     up to half a voxel beyond the inside voxels its seating is checked with, and the scene's
     reconstruction errs by millimetres."""
-    side_gap: float = 0.0
-    """Metres an agent's seating keeps the object clear of the scene across ``a_insert``
-    (:func:`p2p_models.object.conversion.seat_along`), where any contact on the way fails:
-    a wall or neighbour alongside the path is invisible to a render along it."""
     object_volume: tuple[int, float] = (32, 0.008)
     """An agent's object volume: voxels a side and the voxel edge (m), as fine as the task's
     clearances ask (block insertion's 3 mm slot: 4 mm voxels) and as wide as its largest

@@ -59,10 +59,6 @@ class ShelfPlacing(Task):
     seat_gap = 0.008
     """Half a voxel (4 mm) and 4 mm of reconstruction error: the object is released 13 mm
     short of the board or wall it would touch, and falls that far."""
-    side_gap = 0.006
-    """Half a voxel (the object's surface lies up to 4 mm beyond the inside voxels seating
-    checks) and 2 mm: round 10's collisions at the end of the path went 1-3.4 mm into a
-    clutter object or the shelf beside it (2026-12-23, 25 of 100 test episodes)."""
     object_volume = (48, 0.008)
     """48 voxels of 8 mm: 34 cm inside the truncation band, against the largest test
     object's 25 cm (27 cm as its oracle shell's extent, seen from the side), and a 38 cm

@@ -41,7 +41,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.ndimage import minimum_filter
 
 from p2p_data.camera import Intrinsics
 from p2p_data.geometry import invert_transform, make_transform
@@ -130,39 +129,16 @@ def place_from_pixel(uv: Sequence[float], depth: float, intr: Intrinsics,
     return T_world_O @ invert_transform(T_G_O), T_world_O
 
 
-def widen_obstacles(depth: np.ndarray, radius_px: float) -> np.ndarray:
-    """(H, W) ``depth`` (z-depth, 0 = nothing) with every pixel given the nearest depth
-    within ``radius_px`` pixels of it: what lies beside a ray within that radius counts as
-    in its way."""
-    if radius_px < 1.0:
-        return depth
-    r = int(radius_px)
-    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
-    near = minimum_filter(np.where(depth > 0, depth, np.inf), footprint=xx ** 2 + yy ** 2
-                          <= radius_px ** 2, mode="nearest")
-    return np.where(np.isfinite(near), near, 0.0).astype(depth.dtype)
-
-
 def seat_along(T_world_O: np.ndarray, points_O: np.ndarray, patch: np.ndarray,
-               patch_intr: Intrinsics, T_world_P: np.ndarray, clearance: float = 0.005,
-               side_gap: float = 0.0) -> np.ndarray:
+               patch_intr: Intrinsics, T_world_P: np.ndarray, clearance: float = 0.005
+               ) -> np.ndarray:
     """``T_world_O`` moved along the insertion direction until the object comes
     ``clearance`` short of the scene: ``patch`` (H, W) z-depth rendered by a narrow camera
     ``T_world_P`` looking along the direction with the volume centre on its optical axis
     (nearly parallel rays, so the slot's walls hide little of its floor, as a view's
-    diverging rays do); ``points_O`` (N, 3) the object's occupied points in O.
-
-    ``side_gap`` (m): nor may any point come to touch the scene within that distance across
-    the direction (:func:`widen_obstacles`, the radius taken at the depth of the first contact).
-    A wall along the direction then stops the object where its side would pass within
-    ``side_gap`` of it; a surface it approaches at an angle ``a`` stops it ``side_gap /
-    tan(a)`` short, or ``clearance`` short, whichever is more."""
+    diverging rays do); ``points_O`` (N, 3) the object's occupied points in O."""
     q_P = np.asarray(points_O) @ (T_world_P[:3, :3].T @ T_world_O[:3, :3]).T
-    ray = np.array([0.0, 0.0, 1.0])
-    z = contact_depth(ray, q_P, patch, patch_intr, clearance)
-    if side_gap > 0:
-        wide = widen_obstacles(patch, side_gap * patch_intr.fx / max(z, 1e-3))
-        z = min(z, contact_depth(ray, q_P, wide, patch_intr, 0.0))
+    z = contact_depth(np.array([0.0, 0.0, 1.0]), q_P, patch, patch_intr, clearance)
     out = T_world_O.copy()
     out[:3, 3] = T_world_P[:3, :3] @ np.array([0.0, 0.0, z]) + T_world_P[:3, 3]
     return out

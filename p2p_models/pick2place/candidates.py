@@ -210,9 +210,6 @@ class Candidates:
     seat_gap: float = 0.0
     """Extra gap (m) the seating leaves short of the expected contact
     (:attr:`p2p_data.tasks.base.Task.seat_gap`)."""
-    side_gap: float = 0.0
-    """Gap (m) the seating keeps across the insertion direction
-    (:attr:`p2p_data.tasks.base.Task.side_gap`)."""
     places_on_floor: bool = False
     """Only pixels that see the target region's floor are ranked
     (:attr:`CandidateConfig.places_on_floor`)."""
@@ -291,9 +288,8 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     views = np.stack([view_pose(target, d, distance) for d in dirs])
     floor = inp.support_z + SUPPORT_MARGIN if cfg.hide_support else None
     depths = np.stack([_view_depth(scene, intr, T, floor) for T in views])
-    task = get_task(inp.task)
     return Candidates(shell, tsdf, grasps, volumes, scene, intr, dirs, views, depths,
-                      target, distance, cfg.press, floor, task.seat_gap, task.side_gap,
+                      target, distance, cfg.press, floor, get_task(inp.task).seat_gap,
                       cfg.places_on_floor, cfg.distinct_places)
 
 

@@ -24,12 +24,11 @@ def seat(p: Placement, c: Candidates, clearance: float = 0.005, press: float = 0
     """``p`` moved along its insertion direction to the object's first contact with the
     scene, less ``clearance`` (:func:`p2p_models.object.conversion.seat_along`, on a narrow
     render of ``c``'s scene along the direction through the volume centre), less the task's
-    :attr:`Candidates.seat_gap` (and :attr:`Candidates.side_gap` clear of what lies alongside
-    its path), then ``press`` m further (for a guarded insertion, which
+    :attr:`Candidates.seat_gap`, then ``press`` m further (for a guarded insertion, which
     stops at the real contact)."""
     T_world_P, patch, intr = c.render_patch(p.T_world_O[:3, 3], p.a_insert)
     T_world_O = seat_along(p.T_world_O, c.tsdf.inside_points(), patch, intr, T_world_P,
-                           clearance + c.seat_gap, c.side_gap)
+                           clearance + c.seat_gap)
     T_world_O[:3, 3] += press * p.a_insert
     shift = T_world_O[:3, 3] - p.T_world_O[:3, 3]
     T_place = p.T_place.copy()

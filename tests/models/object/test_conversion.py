@@ -12,7 +12,6 @@ from p2p_models.object.conversion import (
     pick_from_place,
     pick_rotation_for,
     place_from_pixel,
-    seat_along,
     tsdf_rotation,
     view_rotation,
 )
@@ -97,41 +96,3 @@ def test_placing_straight_down_rests_the_object_above_the_surface():
                                     T_world_O0, points_O, clearance=0.005)
     # the ray through the centre pixel hits z = 0 at the origin; the lowest point is 5 mm up
     assert np.allclose(T_world_O[:3, 3], (0.0, 0.0, 0.045), atol=1e-9)
-
-
-def _wall_patch(intr, wall_x, floor_z=10.0, wall_front=9.0):
-    """z-depth of a camera at the origin looking along +z at a facing floor at ``floor_z``
-    and a block standing on it for x > ``wall_x``, its front at ``wall_front``."""
-    u = np.arange(intr.width)
-    t = np.tile((u - intr.cx) / intr.fx, (intr.height, 1))  # x per metre of z, per pixel
-    with np.errstate(divide="ignore"):
-        side = np.where(t > 0, wall_x / t, np.inf)  # where the ray meets the block's side
-    depth = np.where(t * wall_front >= wall_x, wall_front, np.minimum(side, floor_z))
-    return depth.astype(np.float32)
-
-
-@pytest.mark.parametrize("gap_to_wall, side_gap, stops_at_wall", [
-    (0.003, 0.0, False), (0.003, 0.008, True), (0.02, 0.008, False)])
-def test_seating_keeps_the_side_gap_from_a_wall_along_the_path(gap_to_wall, side_gap,
-                                                                stops_at_wall):
-    # a 10 cm cube slid along +z towards a floor 10 m off, past a block beside its path
-    intr = Intrinsics.from_fov(96, 96, float(np.degrees(2 * np.arctan(0.012))))  # 2.5 mm px
-    g = np.linspace(-0.05, 0.05, 11)
-    points = np.stack(np.meshgrid(g, g, g), axis=-1).reshape(-1, 3)
-    patch = _wall_patch(intr, 0.05 + gap_to_wall)
-    T = seat_along(make_transform(translation=(0.0, 0.0, 5.0)), points, patch, intr,
-                   np.eye(4), clearance=0.005, side_gap=side_gap)
-    expected = 9.0 - 0.05 if stops_at_wall else 10.0 - 0.005 - 0.05
-    assert T[2, 3] == pytest.approx(expected, abs=2e-3)
-    assert np.allclose(T[:2, 3], 0.0)
-
-
-def test_a_side_gap_does_not_change_seating_on_a_facing_floor():
-    intr = Intrinsics.from_fov(96, 96, 10.0)
-    patch = np.full((96, 96), 2.0, np.float32)
-    points = np.array([[0.0, 0.0, 0.04], [0.03, -0.02, 0.0]])
-    T0 = make_transform(translation=(0.0, 0.0, 1.0))
-    plain = seat_along(T0, points, patch, intr, np.eye(4), 0.005)
-    wide = seat_along(T0, points, patch, intr, np.eye(4), 0.005, side_gap=0.01)
-    assert plain[2, 3] == pytest.approx(2.0 - 0.005 - 0.04, abs=1e-6)
-    assert np.array_equal(plain, wide)
