@@ -6,12 +6,20 @@
 #   P2P_PYTHON      interpreter to build the venv from (default: python3, must be >= 3.10)
 #   P2P_TORCH_SPEC  the torch requirement installed first (default: torch==2.13.0, the CPU wheel
 #                   this machine kind has on disk; set e.g. "torch==2.5.1" for a CUDA machine)
+#   P2P_CONSTRAINTS pip constraints for everything else (default: scripts/constraints.txt, the
+#                   versions the committed results were made with, when P2P_TORCH_SPEC is the
+#                   default; none with another torch, whose own pins may differ; "" for none)
 set -euo pipefail
 
 P2P_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 P2P_VENV="$P2P_ROOT/.venv"
 P2P_PY="${P2P_PYTHON:-python3}"
 P2P_TORCH_SPEC="${P2P_TORCH_SPEC:-torch==2.13.0}"
+if [ "$P2P_TORCH_SPEC" = "torch==2.13.0" ]; then
+    P2P_CONSTRAINTS="${P2P_CONSTRAINTS-$P2P_ROOT/scripts/constraints.txt}"
+else
+    P2P_CONSTRAINTS="${P2P_CONSTRAINTS-}"
+fi
 
 setup_die() {
     echo "setup: error: $*" >&2
@@ -40,8 +48,8 @@ be installed from here (needs root and apt-get). Install it (Debian/Ubuntu: \
 }
 
 setup_stamp() {
-    cat "$P2P_ROOT/pyproject.toml" "$P2P_ROOT/scripts/setup.sh" | sha256sum | cut -d' ' -f1 \
-        | sed "s|\$| $P2P_TORCH_SPEC|"
+    cat "$P2P_ROOT/pyproject.toml" "$P2P_ROOT/scripts/setup.sh" ${P2P_CONSTRAINTS:+"$P2P_CONSTRAINTS"} \
+        | sha256sum | cut -d' ' -f1 | sed "s|\$| $P2P_TORCH_SPEC|"
 }
 
 setup_venv() {
@@ -60,7 +68,13 @@ setup_venv() {
     local pip=("$P2P_VENV/bin/python" -m pip install --quiet --disable-pip-version-check)
     # torch first and pinned: an unpinned torch pulls a multi-GB CUDA build.
     "${pip[@]}" "$P2P_TORCH_SPEC" || setup_die "could not install $P2P_TORCH_SPEC"
-    "${pip[@]}" -e "$P2P_ROOT[dev]" || setup_die "could not install pick2place and its dependencies"
+    local within=()
+    if [ -n "$P2P_CONSTRAINTS" ]; then
+        [ -f "$P2P_CONSTRAINTS" ] || setup_die "no constraints file $P2P_CONSTRAINTS (set P2P_CONSTRAINTS=\"\" for none)"
+        within=(-c "$P2P_CONSTRAINTS")
+    fi
+    "${pip[@]}" "${within[@]}" -e "$P2P_ROOT[dev]" \
+        || setup_die "could not install pick2place and its dependencies"
     "$P2P_VENV/bin/python" -c "import open3d, pybullet, torch, zarr" \
         || setup_die "the installed packages do not import; see the error above"
     echo "$stamp" >"$stamp_file"

@@ -51,7 +51,7 @@ from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.config import require, to_dict
 from p2p_data.generation.config import GenConfig
 from p2p_data.seeding import episode_seed
-from p2p_data.version import package_version
+from p2p_data.version import environment, package_version
 from p2p_models.checkpoints import file_sha256
 from p2p_models.pick2place.candidates import CandidateConfig
 
@@ -155,6 +155,7 @@ def evaluate(cfg: EvalConfig, checkpoint: Path | None, out: Path, progress: bool
                            "candidates": ckpt.get("candidates",
                                                   to_dict(CandidateConfig.for_task(cfg.task))),
                            "package_version": package_version(),
+                           "environment": environment(),
                            "resumed_episodes": min(len(journal.rows), cfg.episodes)})
     journal.path.unlink(missing_ok=True)
     return rows

@@ -87,6 +87,9 @@ def test_train_then_evaluate_block_insertion(demos, shell, tmp_path, capsys, mon
         ("learned", str(shell))
     assert saved["candidates"]["hide_support"] is True
     assert saved["candidates"]["view_on_content"] is True
+    # the environment the row was computed in
+    assert saved["environment"]["numpy"] == np.__version__
+    assert saved["environment"]["torch"] == torch.__version__
 
     # the ablation: the same checkpoint on the true shell, no UNet
     assert bench_main([*args, "--method", "pick2place-oracle-shell"]) == 0
