@@ -433,9 +433,14 @@ def _paper_outcome(scene: ShelfScene, ex: Execution, env: SimEnv) -> Outcome:
     moved, turned = pose_error(T_final, ex.T_release)
     details = {"moved": moved, "turned_deg": turned}
     inside = scene.region.contains(hull_points(scene.target_object, T_final), tol).all()
-    if (not ex.settled or moved > cfg.unstable_tol or turned > cfg.unstable_angle_deg
-            or not inside):
-        return Outcome(0, "unstable", details)
+    why = [text for failed, text in (
+        (not ex.settled, f"not at rest within {cfg.attempt.settle_steps} steps"),
+        (moved > cfg.unstable_tol, f"moved over {cfg.unstable_tol} m"),
+        (turned > cfg.unstable_angle_deg, f"turned over {cfg.unstable_angle_deg:g} deg"),
+        (not inside, "left the target region")) if failed]
+    if why:
+        return Outcome(0, "unstable", {**details, "detail": f"{', '.join(why)} (moved "
+                                       f"{moved:.4f} m, turned {turned:.1f} deg)"})
     initial = {r.body: r for r in scene.records}
     worst = (0.0, 0.0)
     for b in scene.clutter:

@@ -6,14 +6,19 @@ import pytest
 from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.geometry import make_transform
 from p2p_data.seeding import episode_seed
-from p2p_data.sim.attempt import Attempt, place_pose_for
+from p2p_data.sim.attempt import Attempt, Execution, place_pose_for
 from p2p_data.sim.gripper import insertion_rotation
 from p2p_data.sim.world import SimEnv
 from p2p_data.tasks import get_task, observe, run_attempt
 from p2p_data.tasks.agent_input import from_scene
 from p2p_data.tasks.explorer import ExplorerConfig, explore, feasible_grasps
 from p2p_data.tasks.shelf_planner import demonstrate
-from p2p_data.tasks.shelf_scene import ShelfTaskConfig, build_shelf_scene
+from p2p_data.tasks.shelf_scene import (
+    ShelfTaskConfig,
+    build_shelf_scene,
+    evaluate_shelf,
+    hull_points,
+)
 
 TRAIN_SEED = episode_seed(0, "shelf", "train", 1)
 TEST_SEED = episode_seed(0, "shelf", "test", 2)
@@ -158,3 +163,31 @@ def test_same_seed_same_bytes(scene, library, grasp):
     assert a.object_view.mask.sum() > 50  # the wrist view sees the object
     assert a.bodies == b.bodies and a.task_state == b.task_state
     assert out_a == out_b
+
+
+def _in_region(scene):
+    """The object to place, as it lay, moved so that its hull's box centre is the region's."""
+    T = scene.T_world_target0.copy()
+    hull = hull_points(scene.target_object, T)
+    T[:3, 3] += scene.region.T_world_box[:3, 3] - (hull.min(axis=0) + hull.max(axis=0)) / 2
+    assert scene.region.contains(hull_points(scene.target_object, T), 0.0).all()
+    return T
+
+
+@pytest.mark.parametrize("settled, shift, says", [
+    (False, 0.0, ["not at rest within 960 steps"]),
+    (True, 0.04, ["moved over 0.03 m"]),
+    (True, 0.0, [])])
+def test_an_unstable_outcome_says_which_condition_failed(scene, settled, shift, says):
+    env, T = scene.env, _in_region(scene)
+    env.client.restoreState(scene.saved)
+    T_final = T.copy()
+    T_final[2, 3] += shift  # straight up, the object still inside the region
+    env.set_pose(scene.target, T_final)
+    out = evaluate_shelf(scene, Execution(None, T_release=T, settled=settled), env)
+    env.client.restoreState(scene.saved)
+    if not says:
+        assert out.reason != "unstable"
+        return
+    assert out.reason == "unstable"
+    assert out.details["detail"].startswith(", ".join(says) + " (moved ")
