@@ -45,6 +45,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -97,8 +98,21 @@ def quat_to_matrix(quat_xyzw: Sequence[float]) -> np.ndarray:
 
 
 def matrix_to_quat(rotation: np.ndarray) -> np.ndarray:
-    """``(x, y, z, w)`` quaternion of a 3x3 rotation matrix, with w >= 0."""
-    return Rotation.from_matrix(np.asarray(rotation, dtype=float)).as_quat(canonical=True)
+    """``(x, y, z, w)`` quaternion of a 3x3 rotation matrix, with w >= 0 (an (N, 3, 3)
+    stack gives (N, 4))."""
+    R = np.ascontiguousarray(rotation, dtype=float)
+    if R.shape != (3, 3):
+        return Rotation.from_matrix(R).as_quat(canonical=True)
+    return np.array(_quat_of(R.tobytes()))
+
+
+@lru_cache(maxsize=256)
+def _quat_of(matrix_bytes: bytes) -> tuple[float, float, float, float]:
+    """scipy's conversion of one 3x3 matrix, remembered: a gripper's palm and fingers share
+    their rotation, and every teleport of the gripper converts it once per part (about 30%
+    of a shelf scene's build time before)."""
+    R = np.frombuffer(matrix_bytes, dtype=float).reshape(3, 3)
+    return tuple(Rotation.from_matrix(R).as_quat(canonical=True).tolist())
 
 
 def pose_to_matrix(position: Sequence[float], quat_xyzw: Sequence[float]) -> np.ndarray:

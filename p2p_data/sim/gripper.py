@@ -70,11 +70,21 @@ def insertion_rotation(a_insert: Sequence[float], up: Sequence[float] = (0.0, 0.
         raise ValueError(f"a_insert must be a non-zero direction, got {a_insert}")
     z = z / norm
     x = np.asarray(up, dtype=float)
-    if np.linalg.norm(np.cross(x, z)) < np.sin(np.radians(1.0)):
+    if np.linalg.norm(_cross(x, z)) < _SIN_1DEG:
         x = np.asarray(fallback, dtype=float)
     x = x - np.dot(x, z) * z
     x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
+    return np.column_stack([x, _cross(z, x), z])
+
+
+_SIN_1DEG = float(np.sin(np.radians(1.0)))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` of two 3-vectors, the same products and differences without its
+    general-shape overhead (the shelf planner builds tens of thousands of gripper frames)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
 
 
 class Gripper(EndEffector):
@@ -118,6 +128,11 @@ class Gripper(EndEffector):
 
     def open(self) -> None:
         self.move(self.T_world_G, MAX_OPENING)
+
+    def park(self) -> None:
+        """Move out of the scene with the jaws fully open: one teleport, not :meth:`open`'s
+        at the current pose first (no physics runs between the two)."""
+        self.move(PARK, MAX_OPENING)
 
     def grip(self, body: int) -> str | None:
         return None if self.close_on(body) is not None else "nothing between the jaws"

@@ -130,3 +130,20 @@ def test_sample_euler_respects_ood_ranges():
         assert math.pi / 5 <= abs(e[0]) <= 2 * math.pi / 5
         assert math.pi / 5 <= abs(e[1]) <= 2 * math.pi / 5
         assert -math.pi <= e[2] <= math.pi
+
+
+def test_matrix_to_quat_remembered_is_scipys_bit_for_bit():
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        R = g.random_rotation(rng)
+        want = Rotation.from_matrix(R).as_quat(canonical=True)
+        assert np.array_equal(g.matrix_to_quat(R), want)
+        assert np.array_equal(g.matrix_to_quat(R), want)  # the remembered answer
+    out = g.matrix_to_quat(R)
+    out[0] = 5.0  # a caller's change does not reach the memory
+    assert np.array_equal(g.matrix_to_quat(R), want)
+    stack = np.stack([g.random_rotation(rng) for _ in range(3)])
+    assert np.array_equal(g.matrix_to_quat(stack),
+                          Rotation.from_matrix(stack).as_quat(canonical=True))

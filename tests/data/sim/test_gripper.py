@@ -51,3 +51,24 @@ def test_workspace_ball():
     inside = ws.contains(c + np.array([[0, 0, 0], [0.49, 0, 0], [0, 0.51, 0]]))
     assert inside.tolist() == [True, True, False]
     assert Workspace().contains(np.array([[9.0, 9, 9]])).all()
+
+
+def test_the_frames_cross_product_is_numpys_bit_for_bit():
+    from p2p_data.sim.gripper import _cross
+
+    rng = np.random.default_rng(5)
+    for a, b in rng.normal(size=(2000, 2, 3)):
+        assert np.array_equal(_cross(a, b), np.cross(a, b))
+
+
+def test_parking_leaves_the_jaws_fully_open_out_of_the_scene():
+    from p2p_data.sim.end_effector import PARK
+    from p2p_data.sim.gripper import PALM_Z
+
+    with SimEnv() as env:
+        g = Gripper(env)
+        g.move(np.eye(4), 0.02)
+        g.park()
+        assert np.array_equal(g.T_world_G, PARK) and g.opening == pytest.approx(MAX_OPENING)
+        palm = PARK @ make_transform(translation=(0.0, 0.0, PALM_Z))
+        assert np.allclose(env.pose(g.palm)[:3, 3], palm[:3, 3], atol=1e-6)
