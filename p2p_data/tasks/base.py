@@ -110,11 +110,6 @@ class Task(ABC):
     ``a_insert``, where any contact on the way fails (the shelf): the object's surface lies
     up to half a voxel beyond the inside voxels its seating is checked with, and the scene's
     reconstruction errs by millimetres."""
-    back_margin: float = 0.0
-    """Metres an agent's geometric model of the object (seating, the region check) adds
-    behind a learned shell's exit depth, the side the object view does not see
-    (:func:`p2p_models.object.tsdf.shell_tsdf`); its network's TSDF is unchanged, and the
-    true (oracle) shell gets none."""
     object_volume: tuple[int, float] = (32, 0.008)
     """An agent's object volume: voxels a side and the voxel edge (m), as fine as the task's
     clearances ask (block insertion's 3 mm slot: 4 mm voxels) and as wide as its largest

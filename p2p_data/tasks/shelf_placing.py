@@ -59,12 +59,6 @@ class ShelfPlacing(Task):
     seat_gap = 0.008
     """Half a voxel (4 mm) and 4 mm of reconstruction error: the object is released 13 mm
     short of the board or wall it would touch, and falls that far."""
-    back_margin = 0.010
-    """The learned shell's unseen side is too thin: the true object reaches past the agent's
-    model (inside voxels and half a voxel) by 0.6 / 4.6 / 9.7 mm (median / 75th / 90th
-    percentile over 400 directions facing away from the object view) on the first 24
-    training scenes' objects, against 3.0 / - / 13.5 mm on the first 30 test scenes' and
-    -0.2 / - / 3.4 mm for the true shell (2026-12-23); the training 90th percentile."""
     object_volume = (48, 0.008)
     """48 voxels of 8 mm: 34 cm inside the truncation band, against the largest test
     object's 25 cm (27 cm as its oracle shell's extent, seen from the side), and a 38 cm

@@ -22,7 +22,7 @@ sees edge-on).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -60,18 +60,14 @@ class ObjectTSDF:
     values: np.ndarray
     T_cam_O: np.ndarray
     config: TSDFConfig
-    solid: np.ndarray | None = None
-    """(R, R, R) bool, the voxels an agent's geometric checks count as the object, where
-    they differ from ``values < 0`` (:func:`shell_tsdf`'s ``back_margin``)."""
 
     def centres(self) -> np.ndarray:
         """(R, R, R, 3) voxel centres (x, y, z) in O (m)."""
         return voxel_centres(self.config)
 
     def inside_points(self) -> np.ndarray:
-        """(N, 3) centres (O frame, m) of the voxels inside the object (:attr:`solid`
-        where given): what seating and region checks place."""
-        return self.centres()[self.values < 0 if self.solid is None else self.solid]
+        """(N, 3) centres (O frame, m) of the voxels inside the object."""
+        return self.centres()[self.values < 0]
 
 
 def voxel_centres(cfg: TSDFConfig) -> np.ndarray:
@@ -86,13 +82,9 @@ class ObjectTooLarge(ValueError):
     """The object does not fit the TSDF volume (the model's fixed object input)."""
 
 
-def shell_tsdf(shell: Shell, cfg: TSDFConfig | None = None, back_margin: float = 0.0
-               ) -> ObjectTSDF:
+def shell_tsdf(shell: Shell, cfg: TSDFConfig | None = None) -> ObjectTSDF:
     """The TSDF of ``shell`` in a volume centred on the shell's bounding box;
-    :class:`ObjectTooLarge` if the object does not fit. ``back_margin`` (m): the
-    :attr:`ObjectTSDF.solid` voxels are those of the shell with its exit depth that much
-    further from the camera (the side the view does not see, which a learned shell makes
-    too thin); the values are the shell's own."""
+    :class:`ObjectTooLarge` if the object does not fit."""
     cfg = cfg or TSDFConfig()
     front, back = shell.points()
     if len(front) == 0:
@@ -108,12 +100,7 @@ def shell_tsdf(shell: Shell, cfg: TSDFConfig | None = None, back_margin: float =
     dist, _ = cKDTree(surface).query(pts, distance_upper_bound=cfg.truncation)
     dist = np.minimum(dist, cfg.truncation) / cfg.truncation
     values = np.where(shell.contains(pts), -dist, dist).reshape((cfg.resolution,) * 3)
-    solid = None
-    if back_margin > 0:
-        thick = replace(shell, exit=np.where(shell.mask, shell.exit + back_margin, 0.0))
-        solid = thick.contains(pts).reshape(values.shape)
-    return ObjectTSDF(values.astype(np.float32), make_transform(translation=centre), cfg,
-                      solid)
+    return ObjectTSDF(values.astype(np.float32), make_transform(translation=centre), cfg)
 
 
 def rotate_tsdf(values: torch.Tensor, rotations: torch.Tensor) -> torch.Tensor:

@@ -275,8 +275,7 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     cam = inp.object_camera
     shell = reconstruct(shell_predictor or _predictor(inp, cfg), inp.object_depth,
                         inp.object_mask, cam.intrinsics, cam.T_world_cam)
-    task = get_task(inp.task)
-    tsdf = shell_tsdf(shell, cfg.tsdf, task.back_margin if cfg.shell == "learned" else 0.0)
+    tsdf = shell_tsdf(shell, cfg.tsdf)
     grasps = pick_candidates(shell, inp, cfg, rng)
     volumes = (grasp_tsdfs(tsdf, grasps, cam.T_world_cam[:3, :3]) if grasps
                else torch.zeros((0, *tsdf.values.shape)))
@@ -290,7 +289,7 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     floor = inp.support_z + SUPPORT_MARGIN if cfg.hide_support else None
     depths = np.stack([_view_depth(scene, intr, T, floor) for T in views])
     return Candidates(shell, tsdf, grasps, volumes, scene, intr, dirs, views, depths,
-                      target, distance, cfg.press, floor, task.seat_gap,
+                      target, distance, cfg.press, floor, get_task(inp.task).seat_gap,
                       cfg.places_on_floor, cfg.distinct_places)
 
 

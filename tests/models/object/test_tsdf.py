@@ -151,18 +151,3 @@ def test_the_largest_shelf_object_gets_a_tsdf_the_old_volume_refused(shelf_objec
     assert (tsdf.values < 0).sum() > 100, key
     with pytest.raises(ObjectTooLarge, match=r"raise TSDFConfig\.resolution"):
         shell_tsdf(shell, TSDFConfig())
-
-
-def test_a_back_margin_thickens_only_the_unseen_side_of_the_solid():
-    mesh = trimesh.creation.box((0.08, 0.05, 0.06))
-    shell = render_shell(mesh, INTR, CAM)
-    cfg = TSDFConfig(voxel_size=0.004)
-    plain, thick = shell_tsdf(shell, cfg), shell_tsdf(shell, cfg, back_margin=0.02)
-    assert np.array_equal(plain.values, thick.values)  # what the network sees is the same
-    assert plain.solid is None and np.array_equal(plain.inside_points(),
-                                                  voxel_centres(cfg)[plain.values < 0])
-    assert np.all(thick.solid[plain.values < 0])  # the solid holds the shell's inside
-    z_plain = (plain.inside_points() + plain.T_cam_O[:3, 3])[:, 2]  # camera-frame depth
-    z_thick = (thick.inside_points() + thick.T_cam_O[:3, 3])[:, 2]
-    assert z_thick.min() == pytest.approx(z_plain.min(), abs=1e-9)  # the seen side stays
-    assert z_thick.max() - z_plain.max() == pytest.approx(0.02, abs=cfg.voxel_size)
