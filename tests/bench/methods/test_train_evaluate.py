@@ -45,9 +45,10 @@ def shell(tmp_path_factory):
 
 def test_train_then_evaluate_block_insertion(demos, shell, tmp_path, capsys, monkeypatch):
     ckpt = tmp_path / "p2p.pt"
+    # --no-refit: the refit is covered by its own tests, and doubles this one's time
     assert bench_main(["train", "--task", "block-insertion", "--data", str(demos),
                        "--episodes", "3", "--steps", "2", "--batch", "1", "--seed", "4",
-                       "--out", str(ckpt), "--no-progress"]) == 0
+                       "--no-refit", "--out", str(ckpt), "--no-progress"]) == 0
     out = capsys.readouterr().out
     assert "from 3 stored episodes" in out and "labelled maps" in out
     _, meta = load_affordance(ckpt)

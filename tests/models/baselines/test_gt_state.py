@@ -90,7 +90,8 @@ def test_the_pick_generalises_to_unseen_scenes_and_a_constant_height_stays_const
     with torch.random.fork_rng():
         torch.manual_seed(0)
         model = GTStateMLP()
-    fit_gt_state(model, x, y, GTStateTrainConfig(steps=1500), np.random.default_rng(0))
+    # 500 steps: 0.65 mm median across, 0.014 mm in height (1500: 0.28 / 0.014; 2026-12-23)
+    fit_gt_state(model, x, y, GTStateTrainConfig(steps=500), np.random.default_rng(0))
     err = np.abs(model.act(torch.from_numpy(xt)).numpy() - yt)
     assert np.median(err[:, :2]) < 0.01  # metres, across the block
     assert err[:, 2].max() < 1e-4  # 0.1 mm
