@@ -51,6 +51,12 @@ class LibraryObject:
         return f"{self.set_name}/{self.name}"
 
 
+_PREPARED: dict[tuple[str, ...], LibraryObject] = {}
+"""Prepared objects of every library in this process, by its settings and the object: an
+evaluation makes a library per run, and preparing an object (its mesh made and centred)
+took 70 ms a time, a tenth of the Table II smoke run."""
+
+
 class ObjectLibrary:
     """Prepared objects by ``(set, name)``, memoised in this instance and cached on disk."""
 
@@ -67,10 +73,15 @@ class ObjectLibrary:
         self._objects: dict[tuple[str, str], LibraryObject] = {}
 
     def get(self, set_name: str, name: str) -> LibraryObject:
-        """The prepared object (made on first use)."""
+        """The prepared object (made on first use; shared with every library of the same
+        settings in this process, :data:`_PREPARED`)."""
         key = (set_name, name)
         if key not in self._objects:
-            self._objects[key] = self._make(set_name, name)
+            shared = (self.collision, str(self.cache_dir), repr(self.decomposition),
+                      str(self.ycb_root), set_name, name)
+            if shared not in _PREPARED:
+                _PREPARED[shared] = self._make(set_name, name)
+            self._objects[key] = _PREPARED[shared]
         return self._objects[key]
 
     def _make(self, set_name: str, name: str) -> LibraryObject:

@@ -45,6 +45,7 @@ solved.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -148,9 +149,19 @@ def support_margin(points: np.ndarray, tol: float) -> float:
 def rest_rotations(mesh: trimesh.Trimesh, min_probability: float) -> list[np.ndarray]:
     """(3, 3) rotations (object to world axes) of the mesh's stable rests on a plane, most
     probable first (centre of mass at the frame's origin)."""
-    poses, prob = trimesh.poses.compute_stable_poses(mesh.convex_hull,
-                                                     center_mass=np.zeros(3))
-    return [T[:3, :3] for T, q in zip(poses, prob, strict=True) if q >= min_probability]
+    hull = mesh.convex_hull
+    key = hashlib.sha256(hull.vertices.tobytes() + hull.faces.tobytes()).digest()
+    if key not in _STABLE_POSES:
+        if len(_STABLE_POSES) >= 1024:
+            _STABLE_POSES.clear()
+        _STABLE_POSES[key] = trimesh.poses.compute_stable_poses(hull, center_mass=np.zeros(3))
+    poses, prob = _STABLE_POSES[key]
+    return [T[:3, :3].copy() for T, q in zip(poses, prob, strict=True) if q >= min_probability]
+
+
+_STABLE_POSES: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+"""trimesh's stable poses by the hull's bytes (deterministic; a scene's draws and every
+evaluation of its seed plan the same object again)."""
 
 
 def level_axis(R_rest: np.ndarray, y_obj: np.ndarray, max_tilt_deg: float

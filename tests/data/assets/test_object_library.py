@@ -37,3 +37,10 @@ def test_a_union_shape_of_the_shelf_training_pool_is_made_watertight(tmp_path):
     refuses it, so generating that store failed; manifold3d < 4 (pyproject) makes it whole."""
     obj = ObjectLibrary(cache_dir=tmp_path).get("synthetic", "synthetic-000010")
     assert obj.mesh.is_watertight and obj.mesh.volume > 0
+
+
+def test_libraries_of_the_same_settings_share_prepared_objects(tmp_path):
+    a = ObjectLibrary(cache_dir=tmp_path / "one").get("ycb-like", "mug-002")
+    assert ObjectLibrary(cache_dir=tmp_path / "one").get("ycb-like", "mug-002") is a
+    other = ObjectLibrary(cache_dir=tmp_path / "two").get("ycb-like", "mug-002")
+    assert other is not a and other.urdf.parent.parent.parent.parent == tmp_path / "two"

@@ -166,3 +166,18 @@ def test_a_gripper_only_contact_fails_only_the_strict_criterion(library):
 def test_the_planner_config_refuses_bad_budgets():
     with pytest.raises(ValueError, match="budgets"):
         PlannerConfig(keep=0)
+
+
+def test_stable_rests_are_trimeshs_and_remembered_by_the_hull():
+    import trimesh
+
+    from p2p_data.tasks import shelf_planner
+
+    box = trimesh.creation.box((0.1, 0.06, 0.03))
+    poses, prob = trimesh.poses.compute_stable_poses(box.convex_hull, center_mass=np.zeros(3))
+    want = [T[:3, :3] for T, q in zip(poses, prob, strict=True) if q >= 0.1]
+    first = shelf_planner.rest_rotations(box, 0.1)
+    first[0][0, 0] = 9.0  # a caller's change does not reach the memory
+    again = shelf_planner.rest_rotations(box.copy(), 0.1)  # another mesh, the same hull
+    assert len(again) == len(want)
+    assert all(np.array_equal(a, w) for a, w in zip(again, want, strict=True))

@@ -34,10 +34,11 @@ def _train(demos, out, batch=2, steps=3):
 
 
 def test_two_processes_train_and_rank_0_alone_writes(demos, tmp_path):
-    """The default suite's smoke of data-parallel training (the equivalence test is slow)."""
+    """The default suite's smoke of data-parallel training (the equivalence test is slow;
+    no refit: it would train a second time the same way)."""
     out = tmp_path / "two.pt"
     run = subprocess.run([TORCHRUN, "--standalone", "--nproc-per-node", "2", "-m",
-                          "p2p_bench.cli.main", *_train(demos, out, steps=1)],
+                          "p2p_bench.cli.main", *_train(demos, out, steps=1), "--no-refit"],
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.count("on 2 process(es)") == 1  # rank 0 alone reports
