@@ -58,7 +58,8 @@ took 70 ms a time, a tenth of the Table II smoke run."""
 
 
 class ObjectLibrary:
-    """Prepared objects by ``(set, name)``, memoised in this instance and cached on disk."""
+    """Prepared objects by ``(set, name)``, memoised in this process (:data:`_PREPARED`) and
+    cached on disk."""
 
     def __init__(self, collision: Collision = "hull", cache_dir: Path | None = None,
                  decomposition: DecompositionConfig | None = None,
