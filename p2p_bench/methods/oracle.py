@@ -7,7 +7,11 @@
 * ``oracle-choice``: ground truth choosing among Pick2Place's own candidates, with the same
   end effector, coarse views and refinement
   (:func:`p2p_bench.methods.rollout.oracle_choice_decider`): the ceiling of the action space.
-  It needs the task's goal pose (a ``target/T_world_goal`` array): block insertion only.
+  Block insertion's scores the candidates by how near they put the block to its goal pose
+  (a ``target/T_world_goal`` array); the shelf, which has no goal pose, proposes seated
+  placements drawn from every (view, grasp) map to its ground-truth chooser
+  (:meth:`p2p_data.tasks.base.Task.choose_among`: the planner's checks on the true meshes,
+  then the simulator on the best few).
 """
 
 from __future__ import annotations
@@ -56,5 +60,8 @@ class OracleChoice(_Untrained):
                                             "candidates": to_dict(cfg)}
 
     def check_task(self, task: str) -> None:
-        goal = "target/T_world_goal" in {s.name for s in get_task(task).target_specs()}
-        require(goal, "oracle-choice needs a goal pose: block insertion only")
+        spec = get_task(task)
+        goal = "target/T_world_goal" in {s.name for s in spec.target_specs()}
+        chooser = type(spec).choose_among is not Task.choose_among
+        require(goal or chooser, f"oracle-choice needs a goal pose or a ground-truth "
+                                 f"chooser, and {task} has neither")

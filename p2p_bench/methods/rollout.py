@@ -22,10 +22,13 @@ The rungs above the method, on the same seeds:
 
 * ``oracle`` (:func:`demonstrator_decider`): the task's demonstrator, from ground truth
   (``AgentInput.truth.demonstration``); what the task allows at all.
-* ``oracle-choice`` (:func:`oracle_choice_decider`, block insertion only): ground truth
-  choosing among Pick2Place's own candidates (the same picks, coarse views, refinement and
-  placement rule; :mod:`p2p_models.pick2place.ground_truth` scores the views and the
-  placements by how near they put the object to the goal). The ceiling of the action
+* ``oracle-choice`` (:func:`oracle_choice_decider`): ground truth choosing among
+  Pick2Place's own candidates (the same picks, coarse views, refinement and placement
+  rule). Block insertion: :mod:`p2p_models.pick2place.ground_truth` scores the views and
+  the placements by how near they put the object to the goal. The shelf, with no goal
+  pose: :func:`proposed_placements` draws ``ORACLE_PROPOSALS`` seated placements from the
+  (view, grasp, pixel) triples of a pixel tier and the task's ground-truth chooser picks
+  one (:func:`_truth_choice`). The ceiling of the action
   space: no trained model choosing among these candidates can beat it (up to the walls'
   guidance of a block released near the slot).
 
@@ -383,17 +386,63 @@ def model_decider(model: PlaceModel, cand_cfg: CandidateConfig, epsilon: float =
     return choose
 
 
+ORACLE_PROPOSALS = 2000
+"""Placements per pixel tier that ``oracle-choice`` proposes to ground truth where the task
+has no goal pose (:func:`proposed_placements`): as many as Pick2Place ranks in a region
+(``REGION_TOP``)."""
+
+
+def proposed_placements(c: Candidates, ok: Callable[[Placement], bool],
+                        pixels: np.ndarray | None, rng: np.random.Generator,
+                        n: int = ORACLE_PROPOSALS) -> list[Placement]:
+    """Seated placements for ground truth to choose among, where no goal pose scores them:
+    ``n`` (view, grasp, pixel) drawn uniformly without replacement from ``pixels`` ((V, K,
+    H, W) bool, one of :func:`pixel_tiers`; None: every pixel of every map that sees
+    something), each seated and kept where ``ok`` admits it (:func:`decide`'s admission)."""
+    if pixels is None:
+        pixels = np.broadcast_to((c.depths > 0)[:, None],
+                                 (len(c.views), len(c.grasps), *c.depths.shape[1:]))
+    flat = np.flatnonzero(pixels)
+    picks = flat[rng.choice(len(flat), size=min(n, len(flat)), replace=False)]
+    out = []
+    for vi, gi, y, x in zip(*np.unravel_index(np.sort(picks), pixels.shape), strict=True):
+        p = seat(placement_at(c, int(vi), int(gi), (int(x), int(y))), c, CLEARANCE, c.press)
+        if ok(p):
+            out.append(p)
+    return out
+
+
+def _truth_choice(c: Candidates, inp: AgentInput, ws: Workspace,
+                  rng: np.random.Generator) -> Choice:
+    """Ground truth's choice among :func:`proposed_placements`, tier by tier of
+    :func:`pixel_tiers` (the region's floor first, as :func:`decide` ranks them), by the
+    task's :meth:`p2p_data.tasks.base.Task.choose_among` (the shelf: the planner's checks
+    on the true meshes, then the simulator); the first tier where it chooses one wins. The
+    proposals are seated already, so the choice is executed as it is."""
+    def ok(p: Placement) -> bool:
+        return admissible(ws)(p) and in_region(c, inp.target_region)(p)
+    for pixels in pixel_tiers(c, inp.target_region):
+        proposed = proposed_placements(c, ok, pixels, rng)
+        i = inp.truth.choose([Attempt(p.T_pick, p.a_insert, p.T_place) for p in proposed])
+        if i is not None:
+            p = proposed[i]
+            return Choice(Attempt(p.T_pick, p.a_insert, p.T_place), False, p, c)
+    return Choice(None, False, None, c)
+
+
 def oracle_choice_decider(cand_cfg: CandidateConfig) -> Decider:
-    """Ground truth's choice among the candidates (module docstring)."""
+    """Ground truth's choice among the candidates (module docstring): by the goal pose
+    where the task has one (block insertion), else by the task's ground-truth chooser
+    (the shelf: :func:`_truth_choice`)."""
     def choose(inp: AgentInput, ws: Workspace, rng: np.random.Generator) -> Choice:
-        if inp.truth.T_world_goal is None:
-            raise UserError("oracle-choice needs a goal pose: block insertion only")
         try:
             c = make_candidates(inp, cand_cfg, rng)
         except ObjectTooLarge:
             return Choice(None, reason=OBJECT_TOO_LARGE)
         if not c.grasps:
             return _choice(None, c)
+        if inp.truth.T_world_goal is None:
+            return _truth_choice(c, inp, ws, rng)
         goal = GoalScorer(c, inp.truth.T_world_object0, inp.truth.T_world_goal)
         c, _ = refine(c, goal.view_scores, cand_cfg.refine)
         T_O0, inside = c.T_world_C @ c.tsdf.T_cam_O, c.tsdf.inside_points()

@@ -52,6 +52,10 @@ class Truth:
     """The task's demonstrator's attempt on this episode, made when asked (None: the task
     has none): :meth:`p2p_data.tasks.base.Task.demonstration` on a live scene (while its
     world is open), the stored demonstration of a stored episode."""
+    choose: Callable[[list[Attempt]], int | None] = lambda attempts: None
+    """Ground truth's choice among proposed attempts, as an index (None: none, or the task
+    or a stored episode has no chooser): :meth:`p2p_data.tasks.base.Task.choose_among` on a
+    live scene (while its world is open)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,7 +99,8 @@ def from_scene(scene: Scene, task: str) -> AgentInput:
     poses = np.stack([pose_to_matrix(b.position, b.quat_xyzw) for b in records])
     truth = Truth(scene.object_mesh.copy().apply_transform(T0), T0,
                   target.get("target/T_world_goal"), poses, tuple(b.kind for b in records),
-                  lambda: spec.demonstration(scene))
+                  lambda: spec.demonstration(scene),
+                  lambda attempts: spec.choose_among(scene, attempts))
     return AgentInput(task, scene.seed, obs.captures, ov.depth, ov.mask, ov.camera,
                       spec.support_z, spec.view_target(target), truth,
                       scene.config.end_effector, spec.instruction_region(target),

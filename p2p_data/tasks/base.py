@@ -193,6 +193,12 @@ class Task(ABC):
         ``oracle`` rung of the results); None for a task without one."""
         return None
 
+    def choose_among(self, scene: Any, attempts: list[Attempt]) -> int | None:
+        """Ground truth's choice among an agent's proposed attempts on a built scene (the
+        ``oracle-choice`` rung where the task has no goal pose to score them against): the
+        index of the one it picks, None when it would run none (or has no chooser)."""
+        return None
+
     def pool_notes(self, config: Any, split: str) -> list[str]:
         """Lines worth printing before generating ``split``: objects of its set that cannot
         serve, with their reasons (none for a task with fixed objects)."""

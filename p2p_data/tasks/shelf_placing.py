@@ -18,6 +18,7 @@ from p2p_data.sim.world import SimConfig, SimEnv
 from p2p_data.store.schema import ArraySpec
 from p2p_data.tasks.base import DirectionCone, Task, TopDownBounds
 from p2p_data.tasks.explorer import explore
+from p2p_data.tasks.shelf_planner import choose_among as planner_choice
 from p2p_data.tasks.shelf_planner import demonstrate, has_placement
 from p2p_data.tasks.shelf_scene import (
     SHELF_CAPTURE,
@@ -98,6 +99,11 @@ class ShelfPlacing(Task):
         """The ground-truth planner's first placement that succeeds in the simulator
         (:func:`p2p_data.tasks.shelf_planner.demonstrate`)."""
         return demonstrate(scene)[0]
+
+    def choose_among(self, scene: ShelfScene, attempts: list[Attempt]) -> int | None:
+        """The planner's checks on the true meshes rank them, the simulator tries the best
+        few (:func:`p2p_data.tasks.shelf_planner.choose_among`)."""
+        return planner_choice(scene, attempts)[0]
 
     def view_target(self, target: dict[str, np.ndarray]) -> np.ndarray:
         """The target region's centre (the region is the task's instruction)."""

@@ -406,3 +406,62 @@ def has_placement(scene: ShelfScene, cfg: PlannerConfig | None = None) -> bool:
     cfg = cfg or PlannerConfig()
     return bool(plan(scene, planner_rng(scene), replace(cfg, keep=1),
                      Workspace(limited=True)))
+
+
+MAX_DROP = 0.02
+"""Metres above the board the true object's lowest point may be at a judged placement
+(:func:`judge`): released higher, it falls and may roll."""
+
+
+def judge(scene: ShelfScene, attempts: list[Attempt], cfg: PlannerConfig | None = None
+          ) -> list[tuple[int, PlannedPlacement]]:
+    """Ground truth's check of proposed attempts (the ``oracle-choice`` rung): each
+    attempt's true object at its place pose, held as it was picked (``T_place T_pick^-1
+    T_object0``), must pass step 5's checks (its hull in the region, the TCP's path in the
+    scene's workspace, ``gap`` clear of the clutter along its insertion path and ``wall_gap``
+    of fixed bodies) and stand as released: its lowest point at most :data:`MAX_DROP` above
+    the board and its centre of mass ``min_support`` inside its base
+    (:func:`support_margin`). Returns ``(index into attempts, check)`` of those that pass,
+    ranked as the planner ranks its own (:attr:`PlannedPlacement.rank_key`)."""
+    cfg = cfg or PlannerConfig()
+    checker = _Checker(scene, cfg, scene.workspace)
+    hull = scene.target_object.mesh.convex_hull.vertices
+    passed = []
+    try:
+        for i, att in enumerate(attempts):
+            T_G_obj = invert_transform(att.T_pick) @ checker.T_obj0
+            T_obj = att.T_place @ T_G_obj
+            world = transform_points(T_obj, hull)
+            if (world[:, 2].min() > scene.board_top + MAX_DROP
+                    or not scene.region.contains(world, -scene.config.region_tol).all()
+                    or not checker.workspace.contains(path_positions(
+                        att, scene.config.attempt)).all()):
+                continue
+            support = support_margin(hull @ T_obj[:3, :3].T, cfg.support_tol)
+            if support < cfg.min_support:
+                continue
+            clear = checker.object_clear(T_obj, att.a_insert)
+            if clear is None:
+                continue
+            opening = _opening(transform_points(T_G_obj, hull))
+            passed.append((i, PlannedPlacement(att, clear, support, checker.gripper_free(
+                att.T_place, opening, False))))
+    finally:
+        checker.close()
+    return sorted(passed, key=lambda ip: ip[1].rank_key)
+
+
+def choose_among(scene: ShelfScene, attempts: list[Attempt], cfg: PlannerConfig | None = None
+                 ) -> tuple[int | None, list[Outcome]]:
+    """Ground truth's choice among proposed attempts: of those :func:`judge` passes, best
+    first and at most ``trials``, the first that succeeds in the simulator (each from the
+    scene's snapshot), else the best judged one; None when none passes. Returns the chosen
+    index into ``attempts`` and the outcomes of those run."""
+    cfg = cfg or PlannerConfig()
+    judged = judge(scene, attempts, cfg)
+    outcomes: list[Outcome] = []
+    for i, p in judged[:cfg.trials]:
+        outcomes.append(run_attempt(scene, p.attempt))
+        if outcomes[-1].reward == 1:
+            return i, outcomes
+    return (judged[0][0] if judged else None), outcomes

@@ -15,9 +15,12 @@ from p2p_data.sim.state import record
 from p2p_data.sim.world import SimEnv
 from p2p_data.tasks import get_task, run_attempt
 from p2p_data.tasks.shelf_planner import (
+    MAX_DROP,
     PlannerConfig,
+    choose_among,
     demonstrate,
     has_placement,
+    judge,
     level_axis,
     placed_rotation,
     plan,
@@ -143,6 +146,19 @@ def test_a_placement_into_a_block_fails_both_criteria(one_slot):
     out = run_attempt(scene, Attempt(good.T_pick, good.a_insert, shift @ good.T_place))
     assert out.reason == "collision" and out.reward == 0
     assert out.details["strict_success"] is False
+
+
+def test_ground_truth_passes_the_good_attempt_among_bad_ones_and_chooses_it(one_slot):
+    scene, _ = one_slot
+    good = plan(scene, np.random.default_rng(0))[0].attempt
+    into_block = Attempt(good.T_pick, good.a_insert,
+                         make_transform(translation=(SLOT, 0.0, 0.0)) @ good.T_place)
+    dropped = Attempt(good.T_pick, good.a_insert,
+                      make_transform(translation=(0.0, 0.0, MAX_DROP + 0.01)) @ good.T_place)
+    judged = judge(scene, [into_block, dropped, good])
+    assert [i for i, _ in judged] == [2]
+    assert choose_among(scene, [into_block, good, dropped])[0] == 1
+    assert choose_among(scene, [into_block, dropped]) == (None, [])
 
 
 def test_a_gripper_only_contact_fails_only_the_strict_criterion(library):
