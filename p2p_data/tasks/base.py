@@ -133,6 +133,10 @@ class Task(ABC):
     each (view, pixel) with its best grasp only, so as many places (round 10's shelf
     checkpoint's best 2000 on a test scene were 31 pixels with all 72 grasps, none in the
     region once seated)."""
+    placed_support: float | None = None
+    """Where placing must leave the object standing (the shelf), an agent chooses only
+    grasps whose placement of its model of the object stands this many m inside its base
+    (m; None: grasps chosen without it)."""
     test_sets: tuple[str, ...] = ()
     """Object sets the task's test episodes can draw from (the first is the default);
     empty for a task with fixed objects."""

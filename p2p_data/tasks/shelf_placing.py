@@ -67,6 +67,9 @@ class ShelfPlacing(Task):
     object (at most 14 cm from its box centre)."""
     places_on_floor = True
     distinct_places = True
+    placed_support = 0.005
+    """The planner's 6 mm less 1 mm for the model. Without it, 7 of the first 18 test
+    scenes gave ``oracle-choice`` no placement that stands (2026-12-23)."""
     test_sets = ("ycb-like", "ycb")
 
     def capture(self) -> CaptureConfig:

@@ -43,6 +43,7 @@ the support it stands on. Output: up to K diverse grasps ``T_world_G`` (gripper 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -281,9 +282,12 @@ def _score(R: np.ndarray, n1: np.ndarray, n2: np.ndarray, centre: np.ndarray,
     return 0.5 * antipodal + 0.3 * centring + 0.2 * downness
 
 
-def _diverse(grasps: list[Grasp], cfg: GraspConfig) -> list[Grasp]:
+def _diverse(grasps: list[Grasp], cfg: GraspConfig,
+             keep: Callable[[Grasp], bool] | None = None) -> list[Grasp]:
     kept: list[Grasp] = []
     for g in sorted(grasps, key=lambda g: -g.score):
+        if keep is not None and not keep(g):
+            continue
         if all(np.linalg.norm(g.T_world_G[:3, 3] - k.T_world_G[:3, 3]) >= cfg.min_distance
                or rotation_angle_deg(g.T_world_G[:3, :3], k.T_world_G[:3, :3])
                >= cfg.min_angle_deg for k in kept):
@@ -294,11 +298,12 @@ def _diverse(grasps: list[Grasp], cfg: GraspConfig) -> list[Grasp]:
 
 
 def sample_grasps(shell: Shell, support_z: float, rng: np.random.Generator,
-                  cfg: GraspConfig | None = None, support: OrientedBox | None = None
-                  ) -> list[Grasp]:
+                  cfg: GraspConfig | None = None, support: OrientedBox | None = None,
+                  keep: Callable[[Grasp], bool] | None = None) -> list[Grasp]:
     """Up to ``cfg.k`` diverse, collision-checked antipodal grasps on ``shell``, best first
     (module docstring); ``support_z`` the support's height (m, world), ``support`` its solid
-    where known (world; its top at ``support_z``)."""
+    where known (world; its top at ``support_z``); ``keep``: only grasps it admits are
+    chosen (before the diversity step, so up to ``cfg.k`` of those)."""
     cfg = cfg or GraspConfig()
     cloud, normals = shell_cloud(shell)
     hull = _Hull.of(cloud, cfg.hull_margin)
@@ -313,7 +318,7 @@ def sample_grasps(shell: Shell, support_z: float, rng: np.random.Generator,
             if j is not None:
                 grasps += _pair_grasps(cloud[[i, j]], normals[[i, j]], hull, support_z,
                                        cfg, solid, centroid, cos_cone)
-    return _diverse(grasps, cfg)
+    return _diverse(grasps, cfg, keep)
 
 
 def _pair_grasps(contacts: np.ndarray, normals: np.ndarray, hull: _Hull, support_z: float,

@@ -52,6 +52,7 @@ from p2p_models.object.shell import Shell, ShellPredictor, reconstruct
 from p2p_models.object.suction_grasps import SuctionGraspConfig, sample_suction_grasps
 from p2p_models.object.tsdf import ObjectTSDF, TSDFConfig, shell_tsdf
 from p2p_models.pick2place.policy import grasp_tsdfs
+from p2p_models.pick2place.standing import centred_hull, stands
 from p2p_models.scene.representation import SceneRepresentation, TSDFScene
 from p2p_models.scene.views import content_centre, hide_below, insertion_directions, view_pose
 
@@ -151,6 +152,11 @@ class CandidateConfig:
     distinct_places: bool = False
     """Where no ranked placement is admissible, each (view, pixel) is ranked again with its
     best grasp only (:attr:`p2p_data.tasks.base.Task.distinct_places`)."""
+    placed_support: float | None = None
+    """Parallel jaw: only grasps whose placement of the modelled object stands this many m
+    inside its base along at least one of the coarse directions are chosen
+    (:mod:`p2p_models.pick2place.standing`; :attr:`p2p_data.tasks.base.Task.placed_support`);
+    None: grasps are chosen without it."""
 
     def __post_init__(self) -> None:
         check_shell(self.shell, self.shell_checkpoint)
@@ -158,6 +164,8 @@ class CandidateConfig:
                 f"{self.scene!r}")
         require(self.view_distance is None or 0.1 <= self.view_distance <= 2.0,
                 "view_distance must be in [0.1, 2] m")
+        require(self.placed_support is None or 0.0 <= self.placed_support <= 0.05,
+                "placed_support must be None or in [0, 0.05] m")
         require(0.0 <= self.press <= 0.1, f"press must be in [0, 0.1] m, got {self.press}")
 
     @classmethod
@@ -173,7 +181,8 @@ class CandidateConfig:
                            press=spec.press, hide_support=spec.views_hide_support,
                            view_on_content=spec.views_on_content,
                            places_on_floor=spec.places_on_floor,
-                           distinct_places=spec.distinct_places),
+                           distinct_places=spec.distinct_places,
+                           placed_support=spec.placed_support),
                        **changes)
 
     def distance(self, intr: Intrinsics) -> float:
@@ -246,8 +255,12 @@ class Candidates:
 def pick_candidates(shell: Shell, inp: AgentInput, cfg: CandidateConfig,
                     rng: np.random.Generator) -> list[Grasp]:
     """The picks of the scene's end effector on ``shell`` (module docstring, step 2)."""
+    keep = None
+    if cfg.placed_support is not None:
+        keep = stands(centred_hull(np.concatenate(shell.points("world"))),
+                      cfg.directions.directions(), cfg.placed_support)
     samplers = {"parallel-jaw": lambda: sample_grasps(shell, inp.support_z, rng, cfg.grasps,
-                                                         inp.support_box),
+                                                         inp.support_box, keep),
                 "suction": lambda: sample_suction_grasps(shell, inp.support_z, rng,
                                                          cfg.suction)}
     if inp.end_effector not in samplers:

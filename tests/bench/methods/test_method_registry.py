@@ -13,6 +13,7 @@ from p2p_bench.tables.harness import TrainCell, train_cell
 from p2p_bench.tables.profiles import PROFILES
 from p2p_data.config import ConfigError
 from p2p_data.errors import UserError
+from p2p_data.tasks import Task, get_task
 
 
 def test_the_registry_holds_the_paper_s_methods_and_the_oracles():
@@ -35,9 +36,13 @@ def test_the_oracles_train_nothing(name):
     EvalConfig(task="block-insertion", method=name)
 
 
-def test_the_oracle_acts_on_both_tasks_and_oracle_choice_on_block_insertion_only():
+def test_both_oracles_act_on_both_tasks(monkeypatch):
     EvalConfig(task="shelf", method="oracle")  # the shelf's ground-truth planner
-    with pytest.raises(ConfigError, match="needs a goal pose"):
+    EvalConfig(task="shelf", method="oracle-choice")  # the planner's checks choose
+    # a task with neither a goal pose nor a ground-truth chooser is refused
+    shelf = type(get_task("shelf"))
+    monkeypatch.setattr(shelf, "choose_among", Task.choose_among)
+    with pytest.raises(ConfigError, match="needs a goal pose or a ground-truth chooser"):
         EvalConfig(task="shelf", method="oracle-choice")
 
 

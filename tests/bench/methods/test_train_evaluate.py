@@ -218,8 +218,6 @@ def test_shelf_trial_and_error_online(tmp_path, capsys):
     (["train", "--data", "/nonexistent", "--out", "x.pt"], "not a pick2place episode store"),
     (["evaluate", "--checkpoint", "/nonexistent.pt", "--out", "r.csv"], "no affordance"),
     (["evaluate", "--out", "r.csv"], "needs --checkpoint"),
-    (["evaluate", "--method", "oracle-choice", "--task", "shelf", "--out", "r.csv"],
-     "goal pose"),
     (["evaluate", "--setting", "sideways", "--checkpoint", "x.pt", "--out", "r.csv"],
      "setting"),
 ])

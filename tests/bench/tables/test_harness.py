@@ -208,8 +208,8 @@ def test_shelf_smoke_run_and_report_fills_table2(shelf_runs, capsys):
             for r in csv.DictReader(open(runs / "results_long.csv")) if r["table"] == "shelf"}
     for (method, _), r in long.items():
         # a baseline's cell is computed, or says that its training had nothing to learn from
-        if method == "oracle-choice":  # needs a goal pose: block insertion only
-            assert r["episodes"] == "0" and r["note"].startswith("not run: "), r
+        if method == "oracle-choice":  # ground truth among Pick2Place's placements
+            assert r["episodes"] == "1" and r["note"] == "", r
             continue
         if method == "oracle":  # the ground-truth planner: every scene is solvable
             assert r["episodes"] == "1" and r["successes"] == "1", r

@@ -1,0 +1,61 @@
+"""Whether a pick's placement stands: known answers on a flat plate, and the grasp filter."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from p2p_data.geometry import make_transform
+from p2p_data.sim.gripper import insertion_rotation
+from p2p_models.object.grasps import GraspConfig, sample_grasps
+from p2p_models.object.shell import render_shell
+from p2p_models.pick2place.standing import centred_hull, placed_margins, stands
+from tests.models.object.test_grasps import CAM, INTR
+
+PLATE = np.array([0.2, 0.1, 0.006])
+"""A plate lying flat (m): 20 cm along x, 10 along y, 6 mm thick."""
+INTO_SHELF = np.array([[0.0, 1.0, 0.0]])
+"""A level insertion direction (world +y)."""
+
+
+def _plate_hull() -> np.ndarray:
+    return centred_hull(trimesh.creation.box(PLATE).vertices + np.array([0.3, -0.1, 0.5]))
+
+
+def test_the_hull_is_centred_on_its_centre_of_mass():
+    hull = centred_hull(trimesh.creation.box((0.1, 0.2, 0.3)).vertices + np.array([1.0, 2.0, 3.0]))
+    assert np.allclose(hull.mean(axis=0), 0.0, atol=1e-9)
+    assert np.allclose(np.ptp(hull, axis=0), (0.1, 0.2, 0.3))
+
+
+def test_a_side_pick_keeps_a_plate_flat_and_a_top_pick_stands_it_on_its_edge():
+    hull = _plate_hull()
+    side = insertion_rotation(INTO_SHELF[0])  # approach along +y, closing along x
+    # the pick's frame is the place's: the plate lands as it lay, centre 5 cm inside its base
+    assert placed_margins(hull, side, INTO_SHELF)[0] == pytest.approx(PLATE[1] / 2, abs=1e-6)
+    top = np.column_stack([(0.0, 1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, -1.0)])  # z down
+    # turned 90 degrees about the closing axis (x): on its 6 mm edge, 3 mm inside it
+    assert placed_margins(hull, top, INTO_SHELF)[0] == pytest.approx(PLATE[2] / 2, abs=1e-6)
+    assert stands(hull, INTO_SHELF, 0.01)(_grasp(side))
+    assert not stands(hull, INTO_SHELF, 0.01)(_grasp(top))
+    # along any of several directions: one that stands is enough
+    assert stands(hull, np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]), 0.01)(_grasp(side))
+
+
+def _grasp(R: np.ndarray):
+    class G:
+        T_world_G = make_transform(R, (0.3, -0.1, 0.5))
+    return G
+
+
+def test_the_grasp_sampler_chooses_only_grasps_the_filter_admits():
+    mesh = trimesh.creation.box((0.06, 0.04, 0.1)).apply_transform(
+        make_transform(translation=(0.1, 0.0, 0.05)))
+    shell = render_shell(mesh, INTR, CAM)
+    cfg = GraspConfig(k=12)
+    every = sample_grasps(shell, 0.0, np.random.default_rng(0), cfg)
+    assert sample_grasps(shell, 0.0, np.random.default_rng(0), cfg,
+                         keep=lambda g: False) == []
+    high = sample_grasps(shell, 0.0, np.random.default_rng(0), cfg,
+                         keep=lambda g: g.T_world_G[2, 3] > 0.05)
+    assert high and all(g.T_world_G[2, 3] > 0.05 for g in high)
+    assert len(every) == cfg.k  # the box offers more grasps than are chosen
