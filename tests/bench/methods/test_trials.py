@@ -67,6 +67,19 @@ def shelf_candidates():
         return inp, c, admissible(scene.workspace), scene.workspace
 
 
+@pytest.fixture(scope="module")
+def shelf_candidates_every_grasp():
+    """As :func:`shelf_candidates`, the grasps chosen without the standing filter (which
+    leaves this scene 5): places with several grasps to rank."""
+    cfg = GenConfig(task="shelf", n=1, split="train").task_config()
+    with SimEnv(cfg.sim) as env:
+        scene = build_scene(env, cfg, SEED)
+        inp = from_scene(scene, "shelf")
+        cand = replace(CandidateConfig.for_task("shelf"), placed_support=None)
+        c = make_candidates(inp, cand, np.random.default_rng(0))
+        return inp, c, admissible(scene.workspace), scene.workspace
+
+
 def test_exploration_puts_the_modelled_object_in_the_target_region(shelf_candidates):
     inp, c, _, _ = shelf_candidates
     assert inp.target_region is not None  # the shelf's instruction
@@ -248,8 +261,8 @@ class TwoPlacesModel(AffordanceModel):
 
 
 def test_where_no_ranked_placement_stays_in_the_region_distinct_places_are_ranked(
-        shelf_candidates, monkeypatch):
-    inp, c, _, workspace = shelf_candidates
+        shelf_candidates_every_grasp, monkeypatch):
+    inp, c, _, workspace = shelf_candidates_every_grasp
     region = inp.target_region
     ok, px = in_region(c, region), ranked_pixels(c, region)
 
