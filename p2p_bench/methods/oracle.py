@@ -9,7 +9,8 @@
   (:func:`p2p_bench.methods.rollout.oracle_choice_decider`): the ceiling of the action space.
   Block insertion's scores the candidates by how near they put the block to its goal pose
   (a ``target/T_world_goal`` array); the shelf, which has no goal pose, proposes seated
-  placements drawn from every (view, grasp) map to its ground-truth chooser
+  placements drawn uniformly from its (view, grasp, pixel) triples to its ground-truth
+  chooser
   (:meth:`p2p_data.tasks.base.Task.choose_among`: the planner's checks on the true meshes,
   then the simulator on the best few).
 """

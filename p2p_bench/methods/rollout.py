@@ -419,8 +419,10 @@ def _truth_choice(c: Candidates, inp: AgentInput, ws: Workspace,
     task's :meth:`p2p_data.tasks.base.Task.choose_among` (the shelf: the planner's checks
     on the true meshes, then the simulator); the first tier where it chooses one wins. The
     proposals are seated already, so the choice is executed as it is."""
+    in_ws, inside = admissible(ws), in_region(c, inp.target_region)
+
     def ok(p: Placement) -> bool:
-        return admissible(ws)(p) and in_region(c, inp.target_region)(p)
+        return in_ws(p) and inside(p)
     for pixels in pixel_tiers(c, inp.target_region):
         proposed = proposed_placements(c, ok, pixels, rng)
         i = inp.truth.choose([Attempt(p.T_pick, p.a_insert, p.T_place) for p in proposed])

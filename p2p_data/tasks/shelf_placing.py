@@ -68,8 +68,8 @@ class ShelfPlacing(Task):
     places_on_floor = True
     distinct_places = True
     placed_support = 0.005
-    """The planner's 6 mm less 1 mm for the model. Without it, 7 of the first 18 test
-    scenes gave ``oracle-choice`` no placement that stands (2026-12-23)."""
+    """The planner's 6 mm less 1 mm for the model. Without it, 17 of the first 45 test
+    scenes gave ``oracle-choice`` no placement; with it 12 (2026-12-23)."""
     test_sets = ("ycb-like", "ycb")
 
     def capture(self) -> CaptureConfig:

@@ -359,20 +359,31 @@ def _placements(scene: ShelfScene, checker: _Checker, pair: _Pair, rng: np.rando
     T_G_obj = invert_transform(T_pick) @ checker.T_obj0
     for p in _spots(scene, checker, pair, rng, cfg):
         T_obj = make_transform(R, p)
-        if not scene.region.contains(transform_points(T_obj, hull)).all():
-            continue
-        T_place = T_obj @ invert_transform(T_G_obj)
-        attempt = Attempt(T_pick, a, T_place)
-        if not checker.workspace.contains(path_positions(attempt,
-                                                         scene.config.attempt)).all():
-            continue
-        clear = checker.object_clear(T_obj, a)
-        if clear is None:
-            continue
-        opening = _opening(transform_points(T_G_obj, hull))
-        return [PlannedPlacement(attempt, clear, margin,
-                                 checker.gripper_free(T_place, opening, False))]
+        checked = _checked(checker, Attempt(T_pick, a, T_obj @ invert_transform(T_G_obj)),
+                           T_obj, hull, margin)
+        if checked is not None:
+            return [checked]
     return []
+
+
+def _checked(checker: _Checker, attempt: Attempt, T_obj: np.ndarray, hull: np.ndarray,
+             support: float, region_margin: float = 0.0) -> PlannedPlacement | None:
+    """Step 5's checks of one attempt whose object lies at ``T_obj`` (its ``hull``
+    vertices, object frame): the hull in the region (shrunk by ``region_margin`` m), the
+    TCP's path in the workspace, the object clear along its insertion path; the check with
+    the gripper's clearance at the place, or None where one fails."""
+    scene = checker.scene
+    if not scene.region.contains(transform_points(T_obj, hull), region_margin).all():
+        return None
+    if not checker.workspace.contains(path_positions(attempt, scene.config.attempt)).all():
+        return None
+    clear = checker.object_clear(T_obj, attempt.a_insert)
+    if clear is None:
+        return None
+    opening = _opening(transform_points(invert_transform(attempt.T_pick) @ checker.T_obj0,
+                                        hull))
+    return PlannedPlacement(attempt, clear, support,
+                            checker.gripper_free(attempt.T_place, opening, False))
 
 
 def planner_rng(scene: ShelfScene) -> np.random.Generator:
@@ -429,23 +440,15 @@ def judge(scene: ShelfScene, attempts: list[Attempt], cfg: PlannerConfig | None 
     passed = []
     try:
         for i, att in enumerate(attempts):
-            T_G_obj = invert_transform(att.T_pick) @ checker.T_obj0
-            T_obj = att.T_place @ T_G_obj
-            world = transform_points(T_obj, hull)
-            if (world[:, 2].min() > scene.board_top + MAX_DROP
-                    or not scene.region.contains(world, -scene.config.region_tol).all()
-                    or not checker.workspace.contains(path_positions(
-                        att, scene.config.attempt)).all()):
+            T_obj = att.T_place @ invert_transform(att.T_pick) @ checker.T_obj0
+            if transform_points(T_obj, hull)[:, 2].min() > scene.board_top + MAX_DROP:
                 continue
             support = support_margin(hull @ T_obj[:3, :3].T, cfg.support_tol)
             if support < cfg.min_support:
                 continue
-            clear = checker.object_clear(T_obj, att.a_insert)
-            if clear is None:
-                continue
-            opening = _opening(transform_points(T_G_obj, hull))
-            passed.append((i, PlannedPlacement(att, clear, support, checker.gripper_free(
-                att.T_place, opening, False))))
+            checked = _checked(checker, att, T_obj, hull, support, -scene.config.region_tol)
+            if checked is not None:
+                passed.append((i, checked))
     finally:
         checker.close()
     return sorted(passed, key=lambda ip: ip[1].rank_key)

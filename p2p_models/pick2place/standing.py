@@ -11,8 +11,9 @@ simulate objects by their convex hulls, of uniform density), projects inside its
 on the modelled points. Where the task asks for it (the shelf), picks whose placement
 stands along none of the views' directions are left out before the diverse ones are
 chosen (:attr:`p2p_models.pick2place.candidates.CandidateConfig.placed_support`): the
-``oracle-choice`` rung found that with the grasps chosen without it, half of the first
-test scenes offered no placement that stands.
+``oracle-choice`` rung found that with the grasps chosen without it, 17 of the first 45
+test scenes offered no placement that passed ground truth (30 of those 45 succeeded with
+it, 27 without).
 """
 
 from __future__ import annotations
