@@ -137,6 +137,10 @@ class Task(ABC):
     """Where placing must leave the object standing (the shelf), an agent chooses only
     grasps whose placement of its model of the object stands this many m inside its base
     (m; None: grasps chosen without it)."""
+    grasp_settings: tuple[tuple[str, float], ...] = ()
+    """An agent's parallel-jaw grasp sampler settings that differ from its defaults, as
+    ``(name, value)`` pairs of :class:`p2p_models.object.grasps.GraspConfig`: how closely
+    the task's simulation lets a grasp come to the support and the object."""
     test_sets: tuple[str, ...] = ()
     """Object sets the task's test episodes can draw from (the first is the default);
     empty for a task with fixed objects."""

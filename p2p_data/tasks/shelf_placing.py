@@ -70,6 +70,13 @@ class ShelfPlacing(Task):
     placed_support = 0.005
     """The planner's 6 mm less 1 mm for the model. Without it, 17 of the first 45 test
     scenes gave ``oracle-choice`` no placement; with it 12 (2026-12-23)."""
+    grasp_settings = (("cone_scale", 1.0), ("hull_margin", 0.001), ("table_clearance", 0.001))
+    """The simulator's own tolerances, not the sampler's safer defaults: its approach fails on
+    a contact deeper than 1 mm, the pads hold by a friction-limited constraint, the side
+    table's solid is known exactly, and the planner's grasps of low objects (bananas, a
+    drill lying flat) pass 0-3 mm over it. With them and approaches at the directions'
+    tilts, 7 of 12 test scenes that gave ``oracle-choice`` no placement (bananas, clamp,
+    sugar box) have grasps that stand, against 0 (2026-12-24)."""
     test_sets = ("ycb-like", "ycb")
 
     def capture(self) -> CaptureConfig:

@@ -16,9 +16,13 @@ the support it stands on. Output: up to K diverse grasps ``T_world_G`` (gripper 
    sides' inward normals point down into it, and only a level line meets the opposite side
    within the cone. The pair is antipodal when both normals lie within
    ``cone_scale * atan(friction)`` of the closing axis ``y = (p2 - p1) / |p2 - p1|``.
-3. **Poses**: ``rotations`` approach directions ``z`` about ``y`` (evenly spaced), ``x = y x z``,
-   the TCP at the contacts' midpoint (pads centred 10 mm behind the fingertips), or 6 mm
-   further out along ``-z`` when that is what clears the support.
+3. **Poses**: ``rotations`` approach directions ``z`` about ``y`` (evenly spaced), then, for
+   each of ``approach_elevations_deg``, the two about ``y`` that point that far below the
+   horizontal (where one does: a grasp keeps the object's rest when it is placed along an
+   insertion direction of the same tilt, so a task whose placements must stand asks for its
+   directions' tilts); ``x = y x z``, the TCP at the contacts' midpoint (pads centred 10 mm
+   behind the fingertips), or 6 mm further out along ``-z`` when that is what clears the
+   support.
 4. **Collision checks** of the motion the simulator makes (:mod:`p2p_data.sim.attempt`):
    the palm and the fingers with the jaws fully open (``MAX_OPENING``) over the last
    ``approach`` m of the approach, then each finger's travel at the grasp as the jaws close
@@ -69,6 +73,9 @@ class GraspConfig:
     axes: int = 4
     """Closing directions tried per sampled contact (module docstring, step 2)."""
     rotations: int = 12
+    approach_elevations_deg: tuple[float, ...] = ()
+    """Further approach directions about each closing axis, this many degrees below the
+    horizontal (module docstring, step 3)."""
     friction: float = 0.6
     cone_scale: float = 0.8
     clearance: float = 0.008
@@ -89,6 +96,8 @@ class GraspConfig:
                 "samples, axes, rotations and k must be >= 1")
         require(0 < self.friction <= 2 and 0 < self.cone_scale <= 1,
                 "friction must be in (0, 2] and cone_scale in (0, 1]")
+        require(all(0.0 <= e < 90.0 for e in self.approach_elevations_deg),
+                f"approach_elevations_deg must lie in [0, 90), got {self.approach_elevations_deg}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -261,8 +270,11 @@ def _boxes_overlap(T: np.ndarray, lo: np.ndarray, hi: np.ndarray, box: OrientedB
     return ~apart.any(axis=1)
 
 
-def _frames(y: np.ndarray, n: int) -> list[np.ndarray]:
-    """Rotations with closing axis ``y``, ``n`` approach directions about it."""
+def _frames(y: np.ndarray, n: int, elevations_deg: tuple[float, ...] = ()
+            ) -> list[np.ndarray]:
+    """Rotations with closing axis ``y``: ``n`` approach directions about it, evenly spaced
+    from the one pointing furthest down, then the two pointing each of ``elevations_deg``
+    below the horizontal, where ``y`` leaves one (module docstring, step 3)."""
     helper = np.array([0.0, 0.0, -1.0]) if abs(y[2]) < 0.95 else np.array([1.0, 0.0, 0.0])
     e1 = helper - (helper @ y) * y
     e1 /= np.linalg.norm(e1)
@@ -270,7 +282,15 @@ def _frames(y: np.ndarray, n: int) -> list[np.ndarray]:
     phi = np.arange(n) * 2 * np.pi / n
     z = np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2  # (n, 3)
     x = np.cos(phi)[:, None] * e2 - np.sin(phi)[:, None] * e1  # y x z, as y x e1 = e2
-    return list(np.stack([x, np.broadcast_to(y, z.shape), z], axis=2))
+    out = list(np.stack([x, np.broadcast_to(y, z.shape), z], axis=2))
+    for e in elevations_deg:
+        a = np.sin(np.radians(e)) / max(-e1[2], 1e-9)  # z . (0, 0, -1) = a * (-e1_z)
+        if abs(y[2]) >= 0.95 or a > 1.0:
+            continue
+        for b in (np.sqrt(1.0 - a * a), -np.sqrt(1.0 - a * a)):
+            z_e = a * e1 + b * e2
+            out.append(np.stack([np.cross(y, z_e), y, z_e], axis=1))
+    return out
 
 
 def _score(R: np.ndarray, n1: np.ndarray, n2: np.ndarray, centre: np.ndarray,
@@ -333,7 +353,8 @@ def _pair_grasps(contacts: np.ndarray, normals: np.ndarray, hull: _Hull, support
         return []
     mid, w_open = contacts.mean(axis=0), min(MAX_OPENING, width + 2 * cfg.clearance)
     poses = np.stack([make_transform(R, mid - depth * R[:, 2])
-                      for R in _frames(y, cfg.rotations) for depth in (0.0, 0.006)])
+                      for R in _frames(y, cfg.rotations, cfg.approach_elevations_deg)
+                      for depth in (0.0, 0.006)])
     free = ~_collides(poses, w_open, hull, support_z, cfg, solid).reshape(-1, 2)
     out = []
     for k, row in enumerate(free):  # per rotation, the first depth that clears

@@ -56,6 +56,9 @@ from p2p_models.pick2place.standing import centred_hull, stands
 from p2p_models.scene.representation import SceneRepresentation, TSDFScene
 from p2p_models.scene.views import content_centre, hide_below, insertion_directions, view_pose
 
+DEFAULT_GRASPS = GraspConfig(rotations=36, k=72, min_angle_deg=8.0)
+"""Pick2Place's parallel-jaw sampler: 72 grasps, approaches every 10 degrees."""
+
 PATCH_DISTANCE = 1.5
 """Metres back along ``-d`` of the narrow seating view (rays within 3 degrees of ``d``)."""
 PATCH_SIZE = 0.24
@@ -124,8 +127,7 @@ class CandidateConfig:
     """How an episode's candidates are made (module docstring)."""
 
     directions: DirectionPrior
-    grasps: GraspConfig = field(
-        default_factory=lambda: GraspConfig(rotations=36, k=72, min_angle_deg=8.0))
+    grasps: GraspConfig = field(default_factory=lambda: DEFAULT_GRASPS)
     suction: SuctionGraspConfig = field(default_factory=SuctionGraspConfig)
     refine: RefineConfig = field(default_factory=lambda: RefineConfig(rounds=0))
     tsdf: TSDFConfig = field(default_factory=TSDFConfig)
@@ -171,11 +173,18 @@ class CandidateConfig:
     @classmethod
     def for_task(cls, task: str, **changes: object) -> CandidateConfig:
         """The defaults with the task's insertion-direction prior
-        (:attr:`p2p_data.tasks.base.Task.directions`)."""
+        (:attr:`p2p_data.tasks.base.Task.directions`) and grasp settings
+        (:attr:`p2p_data.tasks.base.Task.grasp_settings`); where placements must stand
+        (:attr:`p2p_data.tasks.base.Task.placed_support`), grasps also approach at the
+        prior's tilts (:func:`approach_tilts`)."""
         spec = get_task(task)
         c = spec.directions
         res, voxel = spec.object_volume
-        return replace(cls(DirectionPrior(c.axis, c.half_angle_deg, c.n, c.max_z),
+        prior = DirectionPrior(c.axis, c.half_angle_deg, c.n, c.max_z)
+        grasps = replace(DEFAULT_GRASPS, **dict(spec.grasp_settings))
+        if spec.placed_support is not None:
+            grasps = replace(grasps, approach_elevations_deg=approach_tilts(prior))
+        return replace(cls(prior, grasps=grasps,
                            refine=RefineConfig(rounds=c.refine_rounds, max_z=c.max_z),
                            tsdf=TSDFConfig(resolution=res, voxel_size=voxel),
                            press=spec.press, hide_support=spec.views_hide_support,
@@ -250,6 +259,14 @@ class Candidates:
         fov = float(np.degrees(2 * np.arctan(PATCH_SIZE / 2 / PATCH_DISTANCE)))
         intr = Intrinsics.from_fov(PATCH_PIXELS, PATCH_PIXELS, fov)
         return T, self.scene.render_depth(intr, T), intr
+
+
+def approach_tilts(prior: DirectionPrior, step_deg: float = 5.0) -> tuple[float, ...]:
+    """The prior's directions' angles below the horizontal (degrees, ascending), rounded to
+    ``step_deg``, once each: the approaches whose grasps keep the object's rest when placed
+    along them (:mod:`p2p_models.object.grasps`, step 3). The shelf: 0, 5, ..., 35."""
+    down = np.degrees(np.arcsin(np.clip(-prior.directions()[:, 2], 0.0, 1.0)))
+    return tuple(float(e) for e in np.unique(np.round(down / step_deg) * step_deg))
 
 
 def pick_candidates(shell: Shell, inp: AgentInput, cfg: CandidateConfig,

@@ -219,3 +219,38 @@ def test_shell_grasps_lift_objects_in_the_simulator():
     for r in rows:
         assert r.trials >= 2, r
         assert r.lifted >= 0.75 * r.trials, r  # the full benchmark measures >= 90 %
+
+
+def test_approaches_at_the_asked_tilts_point_that_far_below_the_horizontal():
+    """A closing axis 8 degrees off level: after the 12 evenly spaced approaches, two per asked
+    tilt, square to it and that far below the horizontal, right-handed; a near-vertical
+    axis leaves none."""
+    from p2p_models.object.grasps import _frames
+    t = np.radians(8.0)
+    y = np.array([np.cos(t) * 0.6, np.cos(t) * 0.8, np.sin(t)])
+    frames = _frames(y, 12, (0.0, 20.0, 35.0))
+    assert len(frames) == 12 + 6
+    for R, tilt in zip(frames[12:], (0.0, 0.0, 20.0, 20.0, 35.0, 35.0), strict=True):
+        assert np.allclose(R.T @ R, np.eye(3)) and np.isclose(np.linalg.det(R), 1.0)
+        assert np.allclose(R[:, 1], y)
+        assert np.degrees(np.arcsin(-R[2, 2])) == pytest.approx(tilt, abs=1e-9)
+    assert not np.allclose(frames[14][:, 2], frames[15][:, 2])  # either side of the axis
+    assert len(_frames(np.array([0.0, 0.1, 0.995]), 12, (20.0,))) == 12
+
+
+def test_the_sampler_approaches_at_the_asked_tilts():
+    """Only grasps approaching 25 degrees below the horizontal admitted: approaches every 30
+    degrees give none; asked for that tilt, the sampler finds them, all at it."""
+    mesh = trimesh.creation.box(2 * HALF).apply_transform(T_BOX)
+    shell = render_shell(mesh, INTR, CAM)
+
+    def at_25(g):
+        return abs(np.degrees(np.arcsin(-g.T_world_G[2, 2])) - 25.0) < 1e-6
+
+    plain = GraspConfig(k=8)
+    assert sample_grasps(shell, 0.0, np.random.default_rng(0), plain, keep=at_25) == []
+    tilted = GraspConfig(k=8, approach_elevations_deg=(25.0,))
+    got = sample_grasps(shell, 0.0, np.random.default_rng(0), tilted, keep=at_25)
+    assert len(got) >= 2
+    with pytest.raises(ValueError, match="approach_elevations_deg"):
+        GraspConfig(approach_elevations_deg=(95.0,))

@@ -59,3 +59,26 @@ def test_the_grasp_sampler_chooses_only_grasps_the_filter_admits():
                          keep=lambda g: g.T_world_G[2, 3] > 0.05)
     assert high and all(g.T_world_G[2, 3] > 0.05 for g in high)
     assert len(every) == cfg.k  # the box offers more grasps than are chosen
+
+
+def test_a_task_whose_placements_stand_grasps_at_its_directions_tilts():
+    """The shelf's prior points 0-36 degrees down: its grasps approach at 0, 5, ..., 35 too,
+    with the task's own grasp settings; block insertion keeps the sampler's defaults. Every
+    task's settings name the sampler's fields."""
+    from dataclasses import fields
+
+    from p2p_data.tasks import TASKS, get_task
+    from p2p_models.pick2place.candidates import (
+        DEFAULT_GRASPS,
+        CandidateConfig,
+        approach_tilts,
+    )
+    shelf = CandidateConfig.for_task("shelf")
+    assert approach_tilts(shelf.directions) == tuple(float(e) for e in range(0, 40, 5))
+    assert shelf.grasps.approach_elevations_deg == approach_tilts(shelf.directions)
+    for name, value in get_task("shelf").grasp_settings:
+        assert getattr(shelf.grasps, name) == value
+    assert CandidateConfig.for_task("block-insertion").grasps == DEFAULT_GRASPS
+    names = {f.name for f in fields(GraspConfig)}
+    for task in TASKS:
+        assert {n for n, _ in get_task(task).grasp_settings} <= names
