@@ -90,8 +90,8 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
                     help="pick2place: on the learned shell (--shell-checkpoint); "
                          "pick2place-oracle-shell: the same checkpoint on the true shell; "
                          "oracle: the task's demonstrator; oracle-choice: ground truth "
-                         "picks among Pick2Place's own candidates (block insertion; neither "
-                         "takes a checkpoint)")
+                         "picks among Pick2Place's own candidates (neither takes a "
+                         "checkpoint)")
     ev.add_argument("--task", choices=TASK_NAMES, default=d.task)
     ev.add_argument("--setting", default=d.setting,
                     help="block: id|ood (suction), id-parallel-jaw|ood-parallel-jaw; shelf: "

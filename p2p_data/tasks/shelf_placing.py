@@ -76,7 +76,8 @@ class ShelfPlacing(Task):
     table's solid is known exactly, and the planner's grasps of low objects (bananas, a
     drill lying flat) pass 0-3 mm over it. With them and approaches at the directions'
     tilts, 7 of 12 test scenes that gave ``oracle-choice`` no placement (bananas, clamp,
-    sugar box) have grasps that stand, against 0 (2026-12-24)."""
+    sugar box) have grasps that stand, against 0; ``oracle-choice`` on 100 test scenes 74 -> 83
+    (2026-12-24)."""
     test_sets = ("ycb-like", "ycb")
 
     def capture(self) -> CaptureConfig:
