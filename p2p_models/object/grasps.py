@@ -283,9 +283,11 @@ def _frames(y: np.ndarray, n: int, elevations_deg: tuple[float, ...] = ()
     z = np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2  # (n, 3)
     x = np.cos(phi)[:, None] * e2 - np.sin(phi)[:, None] * e1  # y x z, as y x e1 = e2
     out = list(np.stack([x, np.broadcast_to(y, z.shape), z], axis=2))
+    if abs(y[2]) >= 0.95:  # a near-vertical axis leaves no horizontal to tilt below
+        return out
     for e in elevations_deg:
         a = np.sin(np.radians(e)) / max(-e1[2], 1e-9)  # z . (0, 0, -1) = a * (-e1_z)
-        if abs(y[2]) >= 0.95 or a > 1.0:
+        if a > 1.0:
             continue
         for b in (np.sqrt(1.0 - a * a), -np.sqrt(1.0 - a * a)):
             z_e = a * e1 + b * e2

@@ -8,8 +8,8 @@ From an :class:`p2p_data.tasks.agent_input.AgentInput`:
 2. the **picks** on the shell, of the scene's end effector (``AgentInput.end_effector``),
    each giving one object orientation per view. Parallel jaw: up to ``grasps.k`` diverse
    antipodal grasps (:mod:`p2p_models.object.grasps`; by default 72, approach rotations
-   every 10 degrees about the closing axis; where placements must stand, also at the
-   direction prior's tilts below the horizontal, with the task's grasp settings:
+   every 10 degrees about the closing axis, with the task's grasp settings; where
+   placements must stand, also at the direction prior's tilts below the horizontal:
    :meth:`CandidateConfig.for_task`). Suction: the best sealing point near the
    centre with 72 rolls about its normal, every 5 degrees
    (:mod:`p2p_models.object.suction_grasps`). Either way 72 picks: the paper's "72 object
