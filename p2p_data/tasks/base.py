@@ -137,7 +137,7 @@ class Task(ABC):
     """Where placing must leave the object standing (the shelf), an agent chooses only
     grasps whose placement of its model of the object stands this many m inside its base
     (m; None: grasps chosen without it)."""
-    grasp_settings: tuple[tuple[str, float], ...] = ()
+    grasp_settings: tuple[tuple[str, float | str], ...] = ()
     """An agent's parallel-jaw grasp sampler settings that differ from its defaults, as
     ``(name, value)`` pairs of :class:`p2p_models.object.grasps.GraspConfig`: how closely
     the task's simulation lets a grasp come to the support and the object."""

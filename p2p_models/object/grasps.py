@@ -31,8 +31,15 @@ the support it stands on. Output: up to K diverse grasps ``T_world_G`` (gripper 
    open jaws into the table as the simulator approached). None of these boxes meets the
    convex hull of the shell points grown by ``hull_margin`` (the tasks simulate objects by
    their convex hulls, so a finger reaching into a concavity, a mug's handle, would hit
-   there); nor the support: where the task knows the support's solid (``support``, the
-   shelf's side table) they stay out of it grown by ``table_clearance``, so a finger may
+   there), except that with ``closing_check="surface"`` the closing fingers' travel is
+   tested against the shell's points (one per 4 mm cube, grown by ``hull_margin``)
+   instead: the simulator's fingers each stop where they first touch the object's hull
+   and hold it there by a friction-limited constraint, without moving it
+   (:meth:`p2p_data.sim.gripper.Gripper.close_on`), so a pad that meets a hull
+   face spanning a gap (a clamp's jaws) or a taper (a bottle's shoulder) before the
+   contacts still holds the object where the grasp put it. Nor the support: where the
+   task knows the support's solid (``support``, the shelf's side table) they stay out
+   of it grown by ``table_clearance``, so a finger may
    reach under the rim of an object that overhangs the support's edge (a wide plate or
    bowl offers no other pair within the jaws' opening); else the support is a plane
    without end at ``support_z``, and every corner of them stays ``table_clearance`` above
@@ -87,6 +94,10 @@ class GraspConfig:
     hull_margin: float = 0.002
     """Growth (m) of the shell's convex hull that fingers and palm must stay out of."""
     table_clearance: float = 0.003
+    closing_check: str = "hull"
+    """What the closing fingers' travel must stay out of (module docstring, step 4):
+    ``hull``, the shell's convex hull; ``surface``, the shell's points (a concavity's rim or
+    a neighbouring part may then lie between the pads and the contacts' hull faces)."""
     k: int = 32
     min_distance: float = 0.01
     min_angle_deg: float = 20.0
@@ -96,6 +107,8 @@ class GraspConfig:
                 "samples, axes, rotations and k must be >= 1")
         require(0 < self.friction <= 2 and 0 < self.cone_scale <= 1,
                 "friction must be in (0, 2] and cone_scale in (0, 1]")
+        require(self.closing_check in ("hull", "surface"),
+                f"closing_check must be hull or surface, got {self.closing_check!r}")
         require(all(0.0 <= e < 90.0 for e in self.approach_elevations_deg),
                 f"approach_elevations_deg must lie in [0, 90), got {self.approach_elevations_deg}")
 
@@ -202,13 +215,15 @@ class _Hull:
 
 
 def _collides(T: np.ndarray, width_open: float, hull: _Hull, support_z: float,
-              cfg: GraspConfig, support: OrientedBox | None = None) -> np.ndarray:
+              cfg: GraspConfig, support: OrientedBox | None = None,
+              surface: np.ndarray | None = None) -> np.ndarray:
     """(P,) bool, for each of the grasp poses ``T`` (P, 4, 4): whether fingers or palm, at the
     grasp or over the approach, meet the object's hull or come within ``table_clearance``
     of the support (the solid ``support`` where known, else the plane at ``support_z``).
     The hull test is by separating axes: the box's three axes and the hull's face normals
     (edge-edge axes are left out, so a miss can be reported as a hit, never the other way
-    round)."""
+    round). With ``surface`` (S, 3) points, the closing fingers' travel is tested against
+    those (grown by ``hull_margin``) instead of the hull."""
     boxes = _boxes(width_open, cfg.approach)
     hit = _support_hits(T, boxes, support_z, cfg, support)
     todo = np.flatnonzero(~hit)  # the hull tests only where they can change the answer
@@ -216,12 +231,33 @@ def _collides(T: np.ndarray, width_open: float, hull: _Hull, support_z: float,
     local = (hull.vertices[None] - t[:, None]) @ R  # (P', V, 3): in each pose's frame
     l_min, l_max = local.min(axis=1), local.max(axis=1)
     met = np.zeros(len(todo), bool)
-    for lo, hi in boxes:
+    for n, (lo, hi) in enumerate(boxes):
+        if surface is not None and n in _CLOSING:
+            met |= _points_in_box(R, t, lo - cfg.hull_margin, hi + cfg.hull_margin, surface)
+            continue
         near = ~(np.any(l_max < lo, axis=1) | np.any(l_min > hi, axis=1))
         k = np.flatnonzero(near & ~met)
         met[k] = ~_face_separates(R[k], t[k], lo, hi, hull)
     hit[todo] = met
     return hit
+
+
+_CLOSING = (2, 4)
+"""The indices in :func:`_boxes` of the closing fingers' travel."""
+
+
+def _points_in_box(R: np.ndarray, t: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                   points: np.ndarray) -> np.ndarray:
+    """(P,) bool: whether any of ``points`` (S, 3, world) lies in the box [lo, hi] of each
+    frame (``R`` (P, 3, 3), ``t`` (P, 3))."""
+    if len(R) == 0:
+        return np.zeros(0, bool)
+    centre = t.mean(axis=0)  # only the points within the boxes' reach of the frames
+    reach = (np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi)))
+             + np.linalg.norm(t - centre, axis=1).max())
+    near = points[np.linalg.norm(points - centre, axis=1) <= reach]
+    local = (near[None] - t[:, None]) @ R  # (P, S', 3): in each frame
+    return np.any(np.all((local >= lo) & (local <= hi), axis=2), axis=1)
 
 
 def _support_hits(T: np.ndarray, boxes: list[tuple[np.ndarray, np.ndarray]],
@@ -319,6 +355,17 @@ def _diverse(grasps: list[Grasp], cfg: GraspConfig,
     return kept
 
 
+SURFACE_STEP = 0.004
+"""Spacing (m) of the shell points the closing fingers are tested against, with
+``closing_check="surface"``: one per cube of this edge."""
+
+
+def _thinned(points: np.ndarray, step: float) -> np.ndarray:
+    """One of ``points`` (N, 3) per occupied cube of edge ``step`` (m), in input order."""
+    _, first = np.unique(np.floor(points / step).astype(np.int64), axis=0, return_index=True)
+    return points[np.sort(first)]
+
+
 def sample_grasps(shell: Shell, support_z: float, rng: np.random.Generator,
                   cfg: GraspConfig | None = None, support: OrientedBox | None = None,
                   keep: Callable[[Grasp], bool] | None = None) -> list[Grasp]:
@@ -331,6 +378,7 @@ def sample_grasps(shell: Shell, support_z: float, rng: np.random.Generator,
     hull = _Hull.of(cloud, cfg.hull_margin)
     solid = None if support is None else OrientedBox(
         support.T_world_box, support.half_extents + cfg.table_clearance)
+    surface = _thinned(cloud, SURFACE_STEP) if cfg.closing_check == "surface" else None
     centroid = cloud.mean(axis=0)
     cos_cone = np.cos(cfg.cone_scale * np.arctan(cfg.friction))
     grasps = []
@@ -339,13 +387,13 @@ def sample_grasps(shell: Shell, support_z: float, rng: np.random.Generator,
             j = _partner(int(i), axis, cloud, normals, cfg, cos_cone)
             if j is not None:
                 grasps += _pair_grasps(cloud[[i, j]], normals[[i, j]], hull, support_z,
-                                       cfg, solid, centroid, cos_cone)
+                                       cfg, solid, centroid, cos_cone, surface)
     return _diverse(grasps, cfg, keep)
 
 
 def _pair_grasps(contacts: np.ndarray, normals: np.ndarray, hull: _Hull, support_z: float,
                  cfg: GraspConfig, solid: OrientedBox | None, centroid: np.ndarray,
-                 cos_cone: float) -> list[Grasp]:
+                 cos_cone: float, surface: np.ndarray | None = None) -> list[Grasp]:
     """The collision-free grasps (module docstring, steps 3-5) of one contact pair
     ``contacts`` (2, 3) with outward ``normals`` (2, 3): none unless it is antipodal."""
     axis = contacts[1] - contacts[0]
@@ -357,7 +405,7 @@ def _pair_grasps(contacts: np.ndarray, normals: np.ndarray, hull: _Hull, support
     poses = np.stack([make_transform(R, mid - depth * R[:, 2])
                       for R in _frames(y, cfg.rotations, cfg.approach_elevations_deg)
                       for depth in (0.0, 0.006)])
-    free = ~_collides(poses, w_open, hull, support_z, cfg, solid).reshape(-1, 2)
+    free = ~_collides(poses, w_open, hull, support_z, cfg, solid, surface).reshape(-1, 2)
     out = []
     for k, row in enumerate(free):  # per rotation, the first depth that clears
         if row.any():

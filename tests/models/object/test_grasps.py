@@ -14,6 +14,7 @@ from p2p_models.object.grasps import (
     _boxes_overlap,
     _collides,
     _Hull,
+    _points_in_box,
     sample_grasps,
 )
 from p2p_models.object.shell import render_shell
@@ -254,3 +255,52 @@ def test_the_sampler_approaches_at_the_asked_tilts():
     assert len(got) >= 2
     with pytest.raises(ValueError, match="approach_elevations_deg"):
         GraspConfig(approach_elevations_deg=(95.0,))
+
+
+def _blocks_cloud(*blocks):
+    """Surface points (every 2 mm) of axis-aligned boxes given as (centre, size), m."""
+    pts = []
+    for centre, size in blocks:
+        box = trimesh.creation.box(size).apply_transform(make_transform(translation=centre))
+        pts.append(trimesh.sample.sample_surface_even(box, 4000, radius=0.002, seed=0)[0])
+    return np.concatenate(pts)
+
+
+def test_closing_fingers_checked_against_the_surface_pass_a_hull_face_over_a_gap():
+    """A 20 mm bar (y) grasped across from above, and a block 45 mm to its side (x) whose
+    convex hull with the bar reaches 25 mm across the +y finger's closing travel (from
+    its fully open 42.5 mm in to 18 mm): against the hull the grasp is refused, against the
+    points none of which lie in that travel it is admitted; a point put in it is caught."""
+    bar = ((0.0, 0.0, 0.015), (0.06, 0.02, 0.03))
+    side = ((-0.045, 0.03, 0.015), (0.01, 0.01, 0.03))
+    cloud = _blocks_cloud(bar, side)
+    hull, cfg = _Hull.of(cloud, 0.001), GraspConfig(hull_margin=0.001)
+    R = np.array([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]])  # y along y, z down
+    assert np.allclose(np.cross(R[:, 1], R[:, 2]), R[:, 0])
+    T = make_transform(R, (0.0, 0.0, 0.015))[None]
+    w_open = 0.02 + 2 * cfg.clearance
+    assert _collides(T, w_open, hull, -1.0, cfg)[0]
+    assert not _collides(T, w_open, hull, -1.0, cfg, surface=cloud)[0]
+    intruder = _blocks_cloud(((0.0, 0.024, 0.015), (0.004, 0.004, 0.004)))
+    blocked = np.concatenate([cloud, intruder])
+    assert _collides(T, w_open, _Hull.of(blocked, 0.001), -1.0, cfg, surface=blocked)[0]
+
+
+def test_points_in_box_matches_the_definition():
+    """Random frames and points: a point is in the box [lo, hi] of a frame exactly when its
+    coordinates in that frame lie within the corners."""
+    rng = np.random.default_rng(3)
+    R = np.stack([trimesh.transformations.random_rotation_matrix(rng.random(3))[:3, :3]
+                  for _ in range(40)])
+    t = rng.normal(0.0, 0.02, (40, 3))
+    lo, hi = np.array([-0.011, 0.01, -0.03]), np.array([0.011, 0.05, 0.01])
+    points = rng.normal(0.0, 0.04, (60, 3))
+    want = [bool(np.any(np.all(((points - t[k]) @ R[k] >= lo)
+                               & ((points - t[k]) @ R[k] <= hi), axis=1))) for k in range(40)]
+    assert _points_in_box(R, t, lo, hi, points).tolist() == want
+    assert 5 < sum(want) < 35  # both answers are exercised
+
+
+def test_a_closing_check_out_of_its_choices_is_a_config_error():
+    with pytest.raises(ValueError, match="closing_check must be hull or surface"):
+        GraspConfig(closing_check="mesh")
