@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import trimesh
 from scipy.optimize import linprog
+from scipy.spatial import cKDTree
 
 from p2p_data.camera import Intrinsics, look_at
 from p2p_data.geometry import OrientedBox, invert_transform, make_transform, rotation_angle_deg
@@ -304,3 +305,30 @@ def test_points_in_box_matches_the_definition():
 def test_a_closing_check_out_of_its_choices_is_a_config_error():
     with pytest.raises(ValueError, match="closing_check must be hull or surface"):
         GraspConfig(closing_check="mesh")
+
+
+def test_a_clamp_lying_flat_is_grasped_across_a_bar_only_with_the_surface_check():
+    """The YCB-like clamp (a C of 30 mm bars, 24 mm thick) flat on the floor: its convex
+    hull is 12 cm across, so closing fingers that must stay off the hull find no grasp;
+    tested against the shell's points, they find grasps across its bars, closing level
+    (a vertical pinch would put a finger under it), their contacts on the clamp."""
+    from dataclasses import replace
+
+    from p2p_data.assets.ycb_like import CATEGORIES
+
+    clamp = CATEGORIES["large_clamp_like"](lambda nominal: nominal)
+    clamp.apply_transform(make_transform(trimesh.transformations.rotation_matrix(
+        np.pi / 2, [1, 0, 0])[:3, :3]))
+    clamp.apply_translation([0.1, 0.0, 0.0] - clamp.bounds.mean(axis=0)
+                            + [0.0, 0.0, clamp.extents[2] / 2])
+    shell = render_shell(clamp, INTR, look_at((0.1, -0.2, 0.35), (0.1, 0.0, 0.01)))
+    cfg = GraspConfig(cone_scale=1.0, hull_margin=0.001, table_clearance=0.001,
+                      rotations=36, k=72, min_angle_deg=8.0)
+    assert sample_grasps(shell, 0.0, np.random.default_rng(0), cfg) == []
+    got = sample_grasps(shell, 0.0, np.random.default_rng(0),
+                        replace(cfg, closing_check="surface"))
+    assert len(got) >= 5
+    surface = cKDTree(trimesh.sample.sample_surface_even(clamp, 20000, seed=0)[0])
+    for g in got:
+        assert abs(g.T_world_G[2, 1]) < 0.5  # the closing axis within 30 degrees of level
+        assert surface.query(g.contacts)[0].max() < 0.004
