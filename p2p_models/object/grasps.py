@@ -233,7 +233,9 @@ def _collides(T: np.ndarray, width_open: float, hull: _Hull, support_z: float,
     met = np.zeros(len(todo), bool)
     for n, (lo, hi) in enumerate(boxes):
         if surface is not None and n in _CLOSING:
-            met |= _points_in_box(R, t, lo - cfg.hull_margin, hi + cfg.hull_margin, surface)
+            k = np.flatnonzero(~met)  # only where it can change the answer
+            met[k] = _points_in_box(R[k], t[k], lo - cfg.hull_margin, hi + cfg.hull_margin,
+                                    surface)
             continue
         near = ~(np.any(l_max < lo, axis=1) | np.any(l_min > hi, axis=1))
         k = np.flatnonzero(near & ~met)
