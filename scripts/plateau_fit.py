@@ -34,12 +34,15 @@ def main() -> None:
     ap.add_argument("--eval-every", type=int, default=100)
     ap.add_argument("--patience", type=int, default=PlateauConfig().patience)
     ap.add_argument("--label-cache", default="")
+    ap.add_argument("--attempt-map", type=float, default=AffordanceTrainConfig().attempt_map,
+                    help="weight of each attempt's untried pixels as negatives")
     ap.add_argument("--out", type=Path, required=True)
     a = ap.parse_args()
     stores = sorted(a.stores, key=lambda p: int(Path(p).parent.name.rsplit("-", 1)[-1])
                     if Path(p).parent.name.startswith("round-") else 0)
     run = TrainRunConfig(task=a.task, data=tuple(stores), seed=a.seed,
-                         optim=AffordanceTrainConfig(lr=a.lr, batch=a.batch), refit=False,
+                         optim=AffordanceTrainConfig(lr=a.lr, batch=a.batch,
+                                                     attempt_map=a.attempt_map), refit=False,
                          holdout_max=a.holdout_max,
                          plateau=PlateauConfig(max_steps=a.steps, eval_every=a.eval_every,
                                                patience=a.patience),

@@ -44,6 +44,9 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     tr.add_argument("--batch", type=int, default=o.batch, help="labelled maps per step")
     tr.add_argument("--lr", type=float, help=f"Adam learning rate (default: {_defaults('lr')})")
     tr.add_argument("--seed", type=int, default=d.seed, help="training seed")
+    tr.add_argument("--attempt-map", type=float, default=o.attempt_map, metavar="W",
+                    help="pick2place, shelf: weight of each attempt's untried pixels as "
+                         "negatives (0: the chosen pixel alone)")
     tr.add_argument("--no-augment", action="store_true",
                     help="transporter: no SE(2) augmentation (to check that it overfits)")
     tr.add_argument("--no-refit", action="store_true",
@@ -122,7 +125,8 @@ def _train(args: argparse.Namespace) -> None:
                        epsilon=args.epsilon, updates_per_episode=args.updates,
                        tensorboard=args.tensorboard, refit=not args.no_refit,
                        init=args.init, refit_of=args.refit_of,
-                       shell_checkpoint=args.shell_checkpoint)
+                       shell_checkpoint=args.shell_checkpoint,
+                       attempt_map=args.attempt_map)
     metrics = method.train(req, args.out, progress=not args.no_progress)
     if metrics.get("is_main", True):
         print(method.describe(metrics, args.out))

@@ -49,6 +49,10 @@ class TrainRequest:
     refit_of: str = ""
     """Pick2Place: an earlier ``--no-refit`` checkpoint whose held-out search gives the step
     count; only the refit on every episode runs (empty: search here)."""
+    attempt_map: float | None = None
+    """Pick2Place: the weight of a trial-and-error attempt's untried pixels as negatives
+    (:attr:`p2p_models.pick2place.training.AffordanceTrainConfig.attempt_map`); None: its
+    default."""
     shell_checkpoint: str = ""
     """Pick2Place: train on the learned shell of this UNet (``p2p-bench train-shell``), the
     one it decides on, not the true mesh's (empty)."""

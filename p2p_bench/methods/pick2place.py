@@ -251,8 +251,7 @@ def _online(model: AffordanceModel, buffer: list[MapSample], cfg: TrainRunConfig
                 buffer.append(attempt_sample(lab))
                 stats["labelled"] += 1
         if buffer and cfg.updates_per_episode:
-            steps = AffordanceTrainConfig(cfg.updates_per_episode, cfg.optim.batch,
-                                          cfg.optim.lr, cfg.optim.weight_decay)
+            steps = replace(cfg.optim, steps=cfg.updates_per_episode)
             train_affordance(model, buffer, steps, rng)
         bar.set_postfix(success=f"{stats['successes']}/{stats['episodes']}")
     return stats
@@ -539,7 +538,8 @@ class Pick2Place(Method):
     def _train(self, req: TrainRequest, out: Path, progress: bool) -> dict[str, Any]:
         d = AffordanceTrainConfig()
         optim = AffordanceTrainConfig(batch=int(_given(req.batch, d.batch)),
-                                      lr=_given(req.lr, d.lr))
+                                      lr=_given(req.lr, d.lr),
+                                      attempt_map=_given(req.attempt_map, d.attempt_map))
         plateau = PlateauConfig(max_steps=int(_given(req.steps, PlateauConfig().max_steps)))
         cfg = TrainRunConfig(task=req.task, data=req.data, episodes=req.episodes,
                              seed=req.seed, optim=optim, plateau=plateau, refit=req.refit,

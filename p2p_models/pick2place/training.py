@@ -27,8 +27,11 @@ Losses (binary cross-entropy throughout, as the paper):
   pixel positive, the map's other pixels negative), plus the cross-entropy of one softmax
   over every pixel of its map and of all its negative maps, the labelled pixel the target
   (the argmax over candidates, as a loss);
-* an attempt: the cross-entropy of the chosen pixel's logit against the attempt's reward,
-  nothing else (a reward says nothing of the pixels not tried).
+* an attempt: the cross-entropy of the chosen pixel's logit against the attempt's reward;
+  with ``AffordanceTrainConfig.attempt_map`` = w > 0, plus w times the mean cross-entropy
+  of every other pixel of its map against 0 (a reward says nothing certain of the pixels
+  not tried, but most placements fail: without it the untried pixels, which the policy's
+  argmax ranks, are trained by nothing).
 
 Augmentation (:func:`rolled_sample`): a demonstration is turned about its view's optical
 axis by a random angle: the depth image about its centre, the volumes by the same rotation
@@ -55,6 +58,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 import torch
@@ -143,6 +147,9 @@ class AffordanceTrainConfig:
     """Turn each demonstration by a random angle about its view axis (module docstring)."""
     mine_every: int = 100
     """Steps between hard-negative mining passes (:func:`mine_negatives`); 0: never."""
+    attempt_map: float = 0.0
+    """Weight of an attempt's untried pixels as negatives (module docstring); 0: the
+    chosen pixel alone (every checkpoint before 2026-12-24)."""
     mine_samples: int = 24
     """Samples a mining pass mines at most, drawn at random (the others keep the negatives
     mined before): a pass scores every (view, pick) pair of each sample's episode, so
@@ -152,6 +159,7 @@ class AffordanceTrainConfig:
         require(self.steps >= 0 and self.batch >= 1, "steps must be >= 0 and batch >= 1")
         require(self.lr > 0, f"lr must be > 0, got {self.lr}")
         require(self.mine_every >= 0, f"mine_every must be >= 0, got {self.mine_every}")
+        require(self.attempt_map >= 0, f"attempt_map must be >= 0, got {self.attempt_map}")
         require(self.mine_samples >= 1, f"mine_samples must be >= 1, got {self.mine_samples}")
 
 
@@ -349,12 +357,19 @@ def _bce(x: torch.Tensor, target: float) -> torch.Tensor:
     return nn.functional.binary_cross_entropy_with_logits(x, torch.full_like(x, target))
 
 
-def sample_loss(model: AffordanceModel, s: MapSample) -> torch.Tensor:
-    """The loss of one sample (module docstring)."""
+def sample_loss(model: AffordanceModel, s: MapSample, attempt_map: float = 0.0
+                ) -> torch.Tensor:
+    """The loss of one sample (module docstring); ``attempt_map``: the weight of an
+    attempt's other pixels as negatives."""
     vols = torch.cat([s.volume[None], s.neg_volumes])
     maps = model.scores(s.depth[None], vols)[0]
     if not s.demo:
-        return _bce(maps[0, s.uv[1], s.uv[0]], s.reward)
+        loss = _bce(maps[0, s.uv[1], s.uv[0]], s.reward)
+        if attempt_map > 0:
+            others = torch.ones_like(maps[0], dtype=torch.bool)
+            others[s.uv[1], s.uv[0]] = False
+            loss = loss + attempt_map * _bce(maps[0][others], 0.0)
+        return loss
     loss = pixel_loss(maps[None], 0, 0, s.uv)
     negs = [maps[1:]]
     if len(s.neg_depths):
@@ -378,7 +393,7 @@ def train_affordance(model: AffordanceModel, buffer: Sequence[MapSample],
     world = current_world()
     require(cfg.batch % world.size == 0, f"batch {cfg.batch} must be a multiple of the "
             f"{world.size} training processes")
-    step_loss = batch_loss(model, sample_loss, world)
+    step_loss = batch_loss(model, partial(sample_loss, attempt_map=cfg.attempt_map), world)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     model.train()
     losses = []
@@ -403,7 +418,9 @@ def heldout_loss(model: AffordanceModel, samples: Sequence[MapSample], mine: boo
                  ) -> float:
     """The mean :func:`sample_loss` over ``samples`` (no augmentation), in eval mode, with
     negatives mined for the model as it is (``mine``): how far the right placement stands
-    above its hardest competitors, which is what the policy's argmax needs."""
+    above its hardest competitors, which is what the policy's argmax needs. An attempt
+    counts its chosen pixel alone, whatever ``attempt_map`` trained it, so that runs with
+    different weights compare."""
     was = model.training
     model.eval()
     held = list(samples)

@@ -1,5 +1,6 @@
 """The affordance training loop: demonstrations rank their label first; attempts score one
-pixel; the same Generator gives the same run."""
+pixel, and with ``attempt_map`` their untried pixels as weighted negatives; the same
+Generator gives the same run."""
 
 import numpy as np
 import pytest
@@ -65,6 +66,41 @@ def test_an_attempt_is_the_cross_entropy_of_its_pixel_alone():
     logit = model.scores(s.depth[None], s.volume[None])[0, 0, 13, 11]
     expected = torch.nn.functional.softplus(logit)  # BCE with target 0
     assert sample_loss(model, s).item() == pytest.approx(expected.item(), rel=1e-5)
+
+
+def _attempt(pit_uv, reward, uv=None):
+    u, v = pit_uv
+    return MapSample(_scene(pit_uv), _volume(1), uv or (u + 3, v + 3), reward, False,
+                     torch.zeros(0, 16, 16, 16), torch.zeros(0, 32, 40))
+
+
+def test_an_attempts_untried_pixels_count_as_negatives_with_their_weight():
+    model, s = _model(), _attempt((8, 10), 1.0)
+    m = model.scores(s.depth[None], s.volume[None])[0, 0]
+    chosen = torch.nn.functional.softplus(-m[13, 11])  # BCE with target 1
+    others = torch.nn.functional.softplus(m).sum() - torch.nn.functional.softplus(m[13, 11])
+    expected = chosen + 0.25 * others / (m.numel() - 1)
+    assert sample_loss(model, s, attempt_map=0.25).item() == pytest.approx(expected.item(),
+                                                                            rel=1e-5)
+    assert sample_loss(model, s).item() == pytest.approx(chosen.item(), rel=1e-5)
+
+
+def test_with_the_untried_pixels_as_negatives_a_success_ranks_first_in_its_map():
+    buffer = [_attempt((8, 10), 1.0), _attempt((25, 18), 1.0)]
+    model = _model()
+    train_affordance(model, buffer, AffordanceTrainConfig(steps=150, batch=2, lr=3e-3,
+                                                          attempt_map=0.5),
+                     np.random.default_rng(0))
+    with torch.no_grad():
+        for s in buffer:
+            m = model.scores(s.depth[None], s.volume[None])[0, 0]
+            y, x = divmod(int(m.argmax()), m.shape[-1])
+            assert abs(x - s.uv[0]) <= 2 and abs(y - s.uv[1]) <= 2
+
+
+def test_a_negative_attempt_map_weight_is_a_config_error():
+    with pytest.raises(ValueError, match="attempt_map must be >= 0"):
+        AffordanceTrainConfig(attempt_map=-0.1)
 
 
 def test_the_same_generator_gives_the_same_run():
