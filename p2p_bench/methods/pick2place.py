@@ -217,7 +217,8 @@ def collect_stored(store: Store, cfg: TrainRunConfig, progress: bool = True) -> 
     for i in tqdm(first_episodes(store, cfg.episodes), desc="labelling episodes", unit="ep",
                   disable=not progress):
         inp = from_store(store, i, lib)
-        c = make_candidates(inp, cfg.candidates(), np.random.default_rng([inp.seed, DATA_STREAM]))
+        c = make_candidates(inp, cfg.candidates(), np.random.default_rng([inp.seed, DATA_STREAM]),
+                            with_picks=from_demos)  # attempts bring their own picks
         a = read_arrays(store, i, [k for k in store.arrays if k.startswith("attempts/")])
         rng = np.random.default_rng([cfg.seed, i, DATA_STREAM])
         made = (_demo_samples(c, a, inp.truth.T_world_object0, cfg, rng) if from_demos

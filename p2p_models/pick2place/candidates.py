@@ -302,13 +302,17 @@ def _scene(cfg: CandidateConfig) -> SceneRepresentation:
 
 
 def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Generator,
-                    shell_predictor: ShellPredictor | None = None) -> Candidates:
-    """The episode's candidates (module docstring); grasp sampling draws from ``rng``."""
+                    shell_predictor: ShellPredictor | None = None, with_picks: bool = True
+                    ) -> Candidates:
+    """The episode's candidates (module docstring); grasp sampling draws from ``rng``.
+    Without ``with_picks`` no grasp is sampled (``grasps`` empty; nothing drawn from
+    ``rng``): what labelling stored attempts needs, which bring their own ``T_pick``, at a
+    fifth of the cost on the shelf."""
     cam = inp.object_camera
     shell = reconstruct(shell_predictor or _predictor(inp, cfg), inp.object_depth,
                         inp.object_mask, cam.intrinsics, cam.T_world_cam)
     tsdf = shell_tsdf(shell, cfg.tsdf)
-    grasps = pick_candidates(shell, inp, cfg, rng)
+    grasps = pick_candidates(shell, inp, cfg, rng) if with_picks else []
     volumes = (grasp_tsdfs(tsdf, grasps, cam.T_world_cam[:3, :3]) if grasps
                else torch.zeros((0, *tsdf.values.shape)))
     scene = _scene(cfg)

@@ -80,6 +80,15 @@ def shelf_candidates_every_grasp():
         return inp, c, admissible(scene.workspace), scene.workspace
 
 
+def test_candidates_without_picks_are_the_same_views_and_object(shelf_candidates):
+    inp, c, _, _ = shelf_candidates  # labelling stored attempts needs no grasps
+    bare = make_candidates(inp, CandidateConfig.for_task("shelf"), np.random.default_rng(0),
+                           with_picks=False)
+    assert len(c.grasps) > 0 and bare.grasps == [] and bare.grasp_volumes.shape[0] == 0
+    assert np.array_equal(bare.depths, c.depths) and np.array_equal(bare.views, c.views)
+    assert np.array_equal(bare.tsdf.values, c.tsdf.values)
+
+
 def test_exploration_puts_the_modelled_object_in_the_target_region(shelf_candidates):
     inp, c, _, _ = shelf_candidates
     assert inp.target_region is not None  # the shelf's instruction
