@@ -307,7 +307,7 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     """The episode's candidates (module docstring); grasp sampling draws from ``rng``.
     Without ``with_picks`` no grasp is sampled (``grasps`` empty; nothing drawn from
     ``rng``): what labelling stored attempts needs, which bring their own ``T_pick``, at a
-    fifth of the cost on the shelf."""
+    quarter of the cost on the shelf (8.9 s against 33.2 s for two episodes)."""
     cam = inp.object_camera
     shell = reconstruct(shell_predictor or _predictor(inp, cfg), inp.object_depth,
                         inp.object_mask, cam.intrinsics, cam.T_world_cam)

@@ -31,7 +31,9 @@ Losses (binary cross-entropy throughout, as the paper):
   with ``AffordanceTrainConfig.attempt_map`` = w > 0, plus w times the mean cross-entropy
   of every other pixel of its map against 0 (a reward says nothing certain of the pixels
   not tried, but most placements fail: without it the untried pixels, which the policy's
-  argmax ranks, are trained by nothing).
+  argmax ranks, are trained by nothing). Measured on the shelf's trial stores with w = 1
+  and 10 against 0: no better on the test episodes
+  (``results/cpu/trials/shelf/attempt-map/README.md``), so it is off by default.
 
 Augmentation (:func:`rolled_sample`): a demonstration is turned about its view's optical
 axis by a random angle: the depth image about its centre, the volumes by the same rotation
