@@ -125,7 +125,8 @@ def admissible(workspace: Workspace):
 
 def in_region(c: Candidates, region: OrientedBox | None, swept: bool = False):
     """Whether a placement puts the object, as the agent models it (its TSDF's inside
-    voxels), inside ``region`` (within the task's tolerance; always, without a region);
+    voxels, grown by one voxel edge: :func:`admitted_half`), inside ``region`` (within the
+    task's tolerance; always, without a region);
     ``swept``: whether some shift along its ``a_insert`` would (:func:`shift_range`), the
     test a placement must pass before seating, which moves it only along ``a_insert``."""
     inside = c.tsdf.inside_points()
@@ -133,16 +134,26 @@ def in_region(c: Candidates, region: OrientedBox | None, swept: bool = False):
     def ok(p: Placement) -> bool:
         if region is None:
             return True
-        if not swept:
-            return bool(region.contains(transform_points(p.T_world_O, inside),
-                                        margin=-REGION_TOL).all())
         T_box_world = invert_transform(region.T_world_box)
         local = transform_points(T_box_world @ p.T_world_O, inside)
+        half = admitted_half(c, region)
+        if not swept:
+            return bool((np.abs(local) <= half).all())
         low, high = shift_range(local.min(axis=0), local.max(axis=0),
-                                T_box_world[:3, :3] @ p.a_insert,
-                                region.half_extents + REGION_TOL)
+                                T_box_world[:3, :3] @ p.a_insert, half)
         return bool(low <= high)
     return ok
+
+
+def admitted_half(c: Candidates, region: OrientedBox) -> np.ndarray:
+    """(3,) half extents (m, the region's frame) that the modelled object's inside-voxel
+    centres must keep within: the region's, plus ``REGION_TOL``, less one voxel edge. The
+    object's surface lies up to about a voxel past the centres of the voxels inside it; on
+    the true shell, at the placements round 10's checkpoint chose in 4 fully accessible test
+    episodes that ended ``outside_target`` (9, 10, 26, 31), the true hull reached 3.3-9.1 mm
+    past them out of the region's open front, while the centres kept within the 5 mm
+    tolerance."""
+    return region.half_extents + REGION_TOL - c.tsdf.config.voxel_size
 
 
 def shift_range(lo: np.ndarray, hi: np.ndarray, d: np.ndarray, half: np.ndarray
@@ -191,7 +202,7 @@ def region_masks(c: Candidates, region: OrientedBox | None
         return None
     inside = c.tsdf.inside_points()
     T_box_world = invert_transform(region.T_world_box)
-    half = region.half_extents + REGION_TOL
+    half = admitted_half(c, region)
     placed = np.zeros((len(c.views), len(c.grasps), *c.depths.shape[1:]), bool)
     swept = placed.copy()
     for vi, (depth, T_world_V) in enumerate(zip(c.depths, c.views, strict=True)):
