@@ -10,8 +10,10 @@ import pytest
 import torch
 
 from p2p_bench.methods.rollout import (
+    REGION_TOL,
     _first_seated,
     admissible,
+    admitted_half,
     decide,
     floor_pixels,
     pixel_tiers,
@@ -103,6 +105,35 @@ def test_exploration_puts_the_modelled_object_in_the_target_region(shelf_candida
     plain = [random_placement(c, rng) for _ in range(40)]
     assert sum(ok(p) for p in plain if p is not None) < 20
     assert in_region(c, None)(plain[0])  # no region: anything
+
+
+def test_the_region_admits_the_modelled_object_grown_by_one_voxel(shelf_candidates):
+    """A placement slid along the region's depth axis: admitted while the inside-voxel
+    centres keep one voxel edge, less the tolerance, inside the region's face; refused
+    half a voxel further out, where the old test (the centres within the tolerance)
+    admitted it; the pixel masks give the same answer."""
+    inp, c, _, _ = shelf_candidates
+    region, ok = inp.target_region, in_region(c, inp.target_region)
+    voxel = c.tsdf.config.voxel_size
+    assert np.allclose(admitted_half(c, region), region.half_extents + REGION_TOL - voxel)
+    p = region_placement(c, region, np.random.default_rng(5))
+    axis, inside = region.T_world_box[:3, 1], c.tsdf.inside_points()
+
+    def moved(shift: float):  # along the region's depth axis
+        T = p.T_world_O.copy()
+        T[:3, 3] += shift * axis
+        return replace(p, T_world_O=T)
+
+    def excess(q) -> float:  # how far the centres pass the region's face at -y (m)
+        local = transform_points(np.linalg.inv(region.T_world_box) @ q.T_world_O, inside)
+        return float(-local[:, 1].min() - region.half_extents[1])
+    now = excess(p)
+    for target, admitted in ((REGION_TOL - voxel - 0.001, True),
+                             (REGION_TOL - voxel / 2, False)):
+        q = moved(now - target)  # a shift s along +y lowers the excess by s
+        assert np.isclose(excess(q), target)
+        assert region.contains(transform_points(q.T_world_O, inside), margin=-REGION_TOL).all()
+        assert ok(q) is admitted, target
 
 
 def test_region_pixels_are_the_placements_that_put_the_object_in_the_region(
