@@ -304,7 +304,11 @@ def test_where_no_ranked_placement_stays_in_the_region_distinct_places_are_ranke
         shelf_candidates_every_grasp, monkeypatch):
     inp, c, _, workspace = shelf_candidates_every_grasp
     region = inp.target_region
-    ok, px = in_region(c, region), ranked_pixels(c, region)
+    # over the whole region: the floor's 34 places here (admitted with the object grown by
+    # a voxel) have no place whose grasps all slide out once seated
+    monkeypatch.setattr("p2p_bench.methods.rollout.floor_pixels",
+                        lambda c, region: np.zeros(c.depths.shape, bool))
+    ok, px = in_region(c, region), region_pixels(c, region)  # the first tier with pixels
 
     def stays(v: int, g: int, y: int, u: int) -> bool:
         return ok(seat(placement_at(c, v, g, (u, y)), c, CLEARANCE, c.press))
