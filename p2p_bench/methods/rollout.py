@@ -69,7 +69,7 @@ from p2p_models.pick2place.ground_truth import GoalScorer
 from p2p_models.pick2place.labels import CLEARANCE
 from p2p_models.pick2place.policy import Placement, best_feasible, rank_placements
 from p2p_models.pick2place.refinement import model_view_scores, refine, top_views
-from p2p_models.pick2place.seating import seat
+from p2p_models.pick2place.seating import rests_low, seat, side_clear
 
 POLICY_STREAM = 0x706F6C31
 """Second word of the policy's Generator seed (grasp sampling, exploration)."""
@@ -342,22 +342,55 @@ def _region_choice(ranked: Callable[[np.ndarray | None, bool], list[Placement]],
                    c: Candidates, region: OrientedBox, ok: Callable[[Placement], bool]
                    ) -> Placement | None:
     """:func:`decide`'s choice where a target region constrains it: the first placement
-    that ``ok`` admits once seated (:func:`_first_seated`) of ``ranked(pixels,
+    that ``ok`` admits once seated, preferring one that :func:`settles`
+    (:func:`_first_seated`), of ``ranked(pixels,
     distinct)``, over :func:`pixel_tiers` in turn, each at every grasp then at distinct
     places, as the candidates say (:func:`decide`'s docstring)."""
+    prefer = settles(c, region)
     for pixels in pixel_tiers(c, region):
         for distinct in (False, True)[:1 + c.distinct_places]:
-            chosen = _first_seated(ranked(pixels, distinct), c, ok)
+            chosen = _first_seated(ranked(pixels, distinct), c, ok, prefer)
             if chosen is not None:
                 return chosen
     return None
 
 
-def _first_seated(ranked: list[Placement], c: Candidates, ok: Callable[[Placement], bool]
-                  ) -> Placement | None:
+SIDE_LOOK = 50
+"""Admissible placements, best first, searched for one that :func:`settles` accepts before
+the best admissible one is taken as it is (:func:`_first_seated`)."""
+
+
+def settles(c: Candidates, region: OrientedBox | None) -> Callable[[Placement], bool]:
+    """Whether a seated placement looks set to stay where it is put, as the agent models
+    it: it leaves the task's side margin (:func:`p2p_models.pick2place.seating.side_clear`)
+    and, where the candidates place on the region's floor, rests low over it
+    (:func:`p2p_models.pick2place.seating.rests_low`)."""
+    floor_z = (float(region.corners()[:, 2].min())
+               if region is not None and c.places_on_floor else None)
+
+    def ok(p: Placement) -> bool:
+        return side_clear(p, c) and (floor_z is None or rests_low(p, c, floor_z))
+    return ok
+
+
+def _first_seated(ranked: list[Placement], c: Candidates, ok: Callable[[Placement], bool],
+                  prefer: Callable[[Placement], bool] | None = None) -> Placement | None:
     """The best of ``ranked`` that ``ok`` admits once seated (seating moves it along its
-    ``a_insert``, in or out of the region), as ranked: :func:`_choice` seats it again."""
-    return next((p for p in ranked if ok(seat(p, c, CLEARANCE, c.press))), None)
+    ``a_insert``, in or out of the region) and that ``prefer`` accepts seated
+    (:func:`settles`), as ranked; where none of the first ``SIDE_LOOK`` admitted is, the
+    best admitted; :func:`_choice` seats it again."""
+    first, looked = None, 0
+    for p in ranked:
+        seated = seat(p, c, CLEARANCE, c.press)
+        if not ok(seated):
+            continue
+        if prefer is None or prefer(seated):
+            return p
+        first = p if first is None else first
+        looked += 1
+        if looked >= SIDE_LOOK:
+            break
+    return first
 
 
 def _choice(p: Placement | None, c: Candidates, explored: bool = False) -> Choice:

@@ -110,6 +110,11 @@ class Task(ABC):
     ``a_insert``, where any contact on the way fails (the shelf): the object's surface lies
     up to half a voxel beyond the inside voxels its seating is checked with, and the scene's
     reconstruction errs by millimetres."""
+    side_margin: float = 0.0
+    """Gap (m) an agent prefers its placement to leave to the scene beside the object,
+    across ``a_insert``, where touching anything fails (the shelf): its modelled object is
+    its inside voxels' centres, the surface up to a voxel beyond; 0 where the placement
+    must fit snugly (block insertion's slot)."""
     object_volume: tuple[int, float] = (32, 0.008)
     """An agent's object volume: voxels a side and the voxel edge (m), as fine as the task's
     clearances ask (block insertion's 3 mm slot: 4 mm voxels) and as wide as its largest

@@ -60,6 +60,9 @@ class ShelfPlacing(Task):
     seat_gap = 0.008
     """Half a voxel (4 mm) and 4 mm of reconstruction error: the object is released 13 mm
     short of the board or wall it would touch, and falls that far."""
+    side_margin = 0.008
+    """One voxel: the modelled object's inside-voxel centres, grown by it, reach about its
+    true surface."""
     object_volume = (48, 0.008)
     """48 voxels of 8 mm: 34 cm inside the truncation band, against the largest test
     object's 25 cm (27 cm as its oracle shell's extent, seen from the side), and a 38 cm

@@ -236,6 +236,10 @@ class Candidates:
     distinct_places: bool = False
     """Where no ranked placement is admissible, the best distinct places are ranked
     (:attr:`CandidateConfig.distinct_places`)."""
+    side_margin: float = 0.0
+    """Gap (m) a placement should leave to the scene beside it, across ``a_insert``
+    (:attr:`p2p_data.tasks.base.Task.side_margin`, :func:`p2p_models.pick2place.seating.
+    side_clear`); 0: none asked."""
 
     def view_depth(self, T_world_V: np.ndarray) -> np.ndarray:
         """(H, W) float32 depth (m) of a placement view at ``T_world_V``, 0 = nothing (and
@@ -326,7 +330,8 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     depths = np.stack([_view_depth(scene, intr, T, floor) for T in views])
     return Candidates(shell, tsdf, grasps, volumes, scene, intr, dirs, views, depths,
                       target, distance, cfg.press, floor, get_task(inp.task).seat_gap,
-                      cfg.places_on_floor, cfg.distinct_places)
+                      cfg.places_on_floor, cfg.distinct_places,
+                      get_task(inp.task).side_margin)
 
 
 def view_target(inp: AgentInput, shell: Shell, cfg: CandidateConfig) -> np.ndarray:

@@ -4,6 +4,7 @@ datasets whose provenance they record, and rounds that retrain on them."""
 import csv
 import json
 from dataclasses import replace
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ import torch
 
 from p2p_bench.methods.rollout import (
     REGION_TOL,
+    SIDE_LOOK,
     _first_seated,
     admissible,
     admitted_half,
@@ -21,6 +23,7 @@ from p2p_bench.methods.rollout import (
     random_placement,
     ranked_pixels,
     region_pixels,
+    settles,
     shift_range,
 )
 from p2p_bench.methods.trials import (
@@ -171,12 +174,17 @@ def test_region_pixels_are_the_placements_that_put_the_object_in_the_region(
     assert not explored
     assert chosen is None or ok(seat(chosen, c, CLEARANCE, c.press))
     # the seated check itself, over admitted placements in a random order: the first
-    # that stays in the region once seated, and None where none does
+    # that stays in the region once seated and leaves the side margin, else the first
+    # that stays, and None where none does
     order = [placement_at(c, int(v), int(g), (int(u), int(y)))
              for v, g, y, u in admitted[rng.choice(len(admitted), 60)]]
     stays = [ok(seat(p, c, CLEARANCE, c.press)) for p in order]
     assert 0 < sum(stays) < len(stays)
-    assert _first_seated(order, c, ok) is order[stays.index(True)]
+    window = [i for i, s in enumerate(stays) if s][:SIDE_LOOK]
+    prefer = settles(c, inp.target_region)
+    liked = [i for i in window if prefer(seat(order[i], c, CLEARANCE, c.press))]
+    assert _first_seated(order, c, ok, prefer) is order[(liked or window)[0]]
+    assert _first_seated(order, c, ok) is order[window[0]]
     assert _first_seated([p for p, s in zip(order, stays, strict=True) if not s], c, ok) is None
 
 
@@ -467,3 +475,13 @@ def test_upward_pixels_are_the_floor_not_the_wall():
     assert len(up[0]) > 0.9 * (floor > 0).sum() and len(up[1]) == 0
     u, v = up[0][0]
     assert floor[v, u] > 0
+
+
+@pytest.mark.parametrize("liked, chosen", [({2}, 2), (set(), 0), ({0, 2}, 0)])
+def test_the_choice_prefers_a_placement_that_settles(monkeypatch, liked, chosen):
+    """Among admitted placements, the first that ``prefer`` accepts; none: the first."""
+    import p2p_bench.methods.rollout as ro
+    monkeypatch.setattr(ro, "seat", lambda p, *a: p)
+    c = SimpleNamespace(press=0.0)
+    assert _first_seated([0, 1, 2, 3], c, lambda p: p != 1, lambda p: p in liked) == chosen
+    assert _first_seated([1], c, lambda p: p != 1, lambda p: True) is None
