@@ -4,7 +4,9 @@
   axis) per method, ID solid and OOD dashed, 95% Wilson intervals as error bars; the paper's
   values as hollow markers. Cells without rows are not drawn.
 * ``affordance_<table>.png``: like the paper's qualitative figures. For a few test episodes
-  (the first of the test split) of a Pick2Place checkpoint in the runs folder, one row each:
+  (the first of the test split) of a Pick2Place checkpoint in the runs folder (the shelf:
+  the checkpoint and shell UNet its fully accessible row was evaluated with, as that row's
+  JSON names them: :func:`row_checkpoint`), one row each:
   the first capture, then four insertion views (the chosen one first, framed red), each the
   rendered depth with the best affordance over all grasps (sigmoid of the max logit, colours
   scaled to the episode's range) laid over it and the chosen pixel marked; the title gives
@@ -18,8 +20,9 @@ Headless (matplotlib's Agg backend).
 
 from __future__ import annotations
 
+import json
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import matplotlib
@@ -42,6 +45,8 @@ from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.generation.config import GenConfig
 from p2p_data.seeding import episode_seed
 from p2p_models.checkpoints import load_placer
+from p2p_models.object.shell import ShellPredictor
+from p2p_models.object.shell_net import LearnedShell
 from p2p_models.pick2place.candidates import CandidateConfig
 from p2p_models.pick2place.ensemble import PlaceModel
 
@@ -133,13 +138,15 @@ class AffordanceRow:
 
 
 def affordance_rows(model: PlaceModel, task: str, setting: str, episodes: int,
-                    n_views: int = 4, candidates: CandidateConfig | None = None
-                    ) -> list[AffordanceRow]:
+                    n_views: int = 4, candidates: CandidateConfig | None = None,
+                    shell_predictor: ShellPredictor | None = None) -> list[AffordanceRow]:
     """The first ``episodes`` test episodes decided by ``model`` with ``candidates``
-    (default: the task's), with their maps."""
+    (default: the task's) on ``shell_predictor``'s shell (default: the candidates'), with
+    their maps."""
     task_cfg = GenConfig(task=task, n=1, split="test", setting=setting).task_config()
     cand = candidates or CandidateConfig.for_task(task)
-    decider, lib = model_decider(model, cand), ObjectLibrary("hull")
+    decider = model_decider(model, cand, shell_predictor=shell_predictor)
+    lib = ObjectLibrary("hull")
     rows = []
     for e in range(episodes):
         r = rollout(decider, task, task_cfg, episode_seed(0, task, "test", e), lib)
@@ -188,10 +195,11 @@ def draw_affordance_sheet(rows: list[AffordanceRow], title: str, path: Path,
 
 
 def affordance_sheet(model: PlaceModel, task: str, setting: str, episodes: int,
-                     path: Path, n_views: int = 4, candidates: CandidateConfig | None = None
-                     ) -> Path:
+                     path: Path, n_views: int = 4, candidates: CandidateConfig | None = None,
+                     shell_predictor: ShellPredictor | None = None) -> Path:
     """Draw ``episodes`` test episodes' affordance maps (module docstring) to ``path``."""
-    rows = affordance_rows(model, task, setting, episodes, n_views, candidates)
+    rows = affordance_rows(model, task, setting, episodes, n_views, candidates,
+                           shell_predictor)
     draw_affordance_sheet(rows, f"{task} {setting} test episodes", path, n_views)
     return Path(path)
 
@@ -201,6 +209,21 @@ def pick2place_checkpoint(runs: Path, table: str) -> Path | None:
     found = sorted((runs / "checkpoints" / table).glob("pick2place*.pt"),
                    key=lambda p: (len(p.stem), p.stem))
     return found[-1] if found else None
+
+
+def row_checkpoint(runs: Path, table: str, setting: str) -> tuple[Path, Path | None] | None:
+    """``(checkpoint, shell UNet or None)`` that the runs folder's Pick2Place row of
+    ``table``'s ``setting`` (``rows/<table>/pick2place/<setting>-pick2place-s0.json``) was
+    evaluated with, paths as the JSON gives them; None without that row, or where its
+    checkpoint or UNet is not there."""
+    meta = Path(runs) / "rows" / table / "pick2place" / f"{setting}-pick2place-s0.json"
+    if not meta.is_file():
+        return None
+    d = json.loads(meta.read_text())
+    ckpt, shell = d.get("checkpoint"), d.get("eval", {}).get("shell_checkpoint") or None
+    if not ckpt or not Path(ckpt).is_file() or (shell and not Path(shell).is_file()):
+        return None
+    return Path(ckpt), Path(shell) if shell else None
 
 
 def loss_curves(runs: Path) -> dict[str, dict[str, list[float]]]:
@@ -266,10 +289,16 @@ def draw_figures(cells: list[Cell], runs: Path, out: Path, episodes: int = 2) ->
     if training_curves(runs, out / "training_curves.png") is not None:
         files.append(out / "training_curves.png")
     for table, setting in (("block-insertion", "id"), ("shelf", "full")):
-        ckpt = pick2place_checkpoint(Path(runs), table)
+        ckpt, shell = pick2place_checkpoint(Path(runs), table), None
+        if ckpt is None:
+            ckpt, shell = row_checkpoint(Path(runs), table, setting) or (None, None)
         if ckpt is not None:
             model, meta = load_placer(ckpt)
+            cand, predictor = trained_candidates(table, meta["training"]), None
+            if shell is not None:
+                cand = replace(cand, shell="learned", shell_checkpoint=str(shell))
+                predictor = LearnedShell.from_checkpoint(shell)
             files.append(affordance_sheet(model, table, setting, episodes,
-                                          out / f"affordance_{table}.png",
-                                          candidates=trained_candidates(table, meta["training"])))
+                                          out / f"affordance_{table}.png", candidates=cand,
+                                          shell_predictor=predictor))
     return files

@@ -1,5 +1,8 @@
 """``p2p-bench report --figures``: the pictures hold the data they claim to show."""
 
+import json
+from pathlib import Path
+
 import matplotlib.image as mpimg
 import numpy as np
 import torch
@@ -87,6 +90,25 @@ def test_the_checkpoint_with_most_demos_is_drawn(tmp_path):
     (d / "transporter-n100-s0.pt").write_bytes(b"")
     assert pick2place_checkpoint(tmp_path, "block-insertion").name == "pick2place-n100-s0.pt"
     assert pick2place_checkpoint(tmp_path, "shelf") is None
+
+
+def test_the_shelf_sheet_takes_the_checkpoint_its_row_was_evaluated_with(tmp_path,
+                                                                          monkeypatch):
+    from p2p_bench.tables.figures import row_checkpoint
+    monkeypatch.chdir(tmp_path)  # the row's paths are the repository root's
+    rows = tmp_path / "runs" / "rows" / "shelf" / "pick2place"
+    rows.mkdir(parents=True)
+    assert row_checkpoint(tmp_path / "runs", "shelf", "full") is None  # no row
+    meta = {"checkpoint": "trials/round-3/pick2place.pt",
+            "eval": {"shell_checkpoint": "unet.pt"}}
+    (rows / "full-pick2place-s0.json").write_text(json.dumps(meta))
+    assert row_checkpoint(tmp_path / "runs", "shelf", "full") is None  # files not there
+    (tmp_path / "trials" / "round-3").mkdir(parents=True)
+    (tmp_path / "trials" / "round-3" / "pick2place.pt").write_bytes(b"")
+    (tmp_path / "unet.pt").write_bytes(b"")
+    assert row_checkpoint(tmp_path / "runs", "shelf", "full") == (
+        Path("trials/round-3/pick2place.pt"), Path("unet.pt"))
+    assert row_checkpoint(tmp_path / "runs", "shelf", "limited") is None
 
 
 def test_training_curves_plot_each_checkpoint_s_loss_log(tmp_path):
