@@ -342,17 +342,34 @@ def _region_choice(ranked: Callable[[np.ndarray | None, bool], list[Placement]],
                    c: Candidates, region: OrientedBox, ok: Callable[[Placement], bool]
                    ) -> Placement | None:
     """:func:`decide`'s choice where a target region constrains it: the first placement
-    that ``ok`` admits once seated, preferring one that :func:`settles`
-    (:func:`_first_seated`), of ``ranked(pixels,
-    distinct)``, over :func:`pixel_tiers` in turn, each at every grasp then at distinct
-    places, as the candidates say (:func:`decide`'s docstring)."""
-    prefer = settles(c, region)
+    that ``ok`` admits once seated and that :func:`settles` (:func:`_first_seated`), of
+    ``ranked(pixels, distinct)``, over :func:`pixel_tiers` in turn, each at every grasp
+    then at distinct places, as the candidates say (:func:`decide`'s docstring); where none
+    settles in any, the fallback of the first that admits one. At most ``SEAT_BUDGET``
+    placements are seated in all (each a render of the scene)."""
+    prefer, fallback, budget = settles(c, region), None, SeatBudget(SEAT_BUDGET)
     for pixels in pixel_tiers(c, region):
         for distinct in (False, True)[:1 + c.distinct_places]:
-            chosen = _first_seated(ranked(pixels, distinct), c, ok, prefer)
-            if chosen is not None:
+            if budget.left <= 0:
+                return fallback
+            chosen, settled = _first_seated(ranked(pixels, distinct), c, ok, prefer, budget)
+            if settled:
                 return chosen
-    return None
+            fallback = chosen if fallback is None else fallback
+    return fallback
+
+
+SEAT_BUDGET = 1200
+"""Placements :func:`_region_choice` seats at most, over every tier (about 5 ms each: a
+narrow render of the scene). Searching every tier for one that settles seated 4560 on a
+test scene (episode 2) where none did, 27 of its decision's 41 s."""
+
+
+@dataclass
+class SeatBudget:
+    """How many more placements a decision may seat (:data:`SEAT_BUDGET`)."""
+
+    left: int
 
 
 SIDE_LOOK = 50
@@ -362,35 +379,57 @@ the best admissible one is taken as it is (:func:`_first_seated`)."""
 
 def settles(c: Candidates, region: OrientedBox | None) -> Callable[[Placement], bool]:
     """Whether a seated placement looks set to stay where it is put, as the agent models
-    it: it leaves the task's side margin (:func:`p2p_models.pick2place.seating.side_clear`)
-    and, where the candidates place on the region's floor, rests low over it
+    it: it stands (:func:`stands_placed`), leaves the task's side margin
+    (:func:`p2p_models.pick2place.seating.side_clear`) and, where the candidates place on
+    the region's floor, rests low over it
     (:func:`p2p_models.pick2place.seating.rests_low`)."""
     floor_z = (float(region.corners()[:, 2].min())
                if region is not None and c.places_on_floor else None)
 
     def ok(p: Placement) -> bool:
-        return side_clear(p, c) and (floor_z is None or rests_low(p, c, floor_z))
+        return (stands_placed(p, c) and side_clear(p, c)
+                and (floor_z is None or rests_low(p, c, floor_z)))
     return ok
 
 
+def stands_placed(p: Placement, c: Candidates) -> bool:
+    """Whether the placement leaves the modelled object standing
+    :attr:`Candidates.placed_support` m inside its base (:meth:`Candidates.placed_margin`);
+    always where the candidates do not ask it."""
+    return c.placed_support is None or c.placed_margin(p.T_pick, p.T_place) >= c.placed_support
+
+
 def _first_seated(ranked: list[Placement], c: Candidates, ok: Callable[[Placement], bool],
-                  prefer: Callable[[Placement], bool] | None = None) -> Placement | None:
-    """The best of ``ranked`` that ``ok`` admits once seated (seating moves it along its
-    ``a_insert``, in or out of the region) and that ``prefer`` accepts seated
-    (:func:`settles`), as ranked; where none of the first ``SIDE_LOOK`` admitted is, the
-    best admitted; :func:`_choice` seats it again."""
-    first, looked = None, 0
+                  prefer: Callable[[Placement], bool] | None = None,
+                  budget: SeatBudget | None = None) -> tuple[Placement | None, bool]:
+    """``(placement, settled)``: the best of ``ranked`` that ``ok`` admits once seated
+    (seating moves it along its ``a_insert``, in or out of the region) and that ``prefer``
+    accepts seated (:func:`settles`), as ranked, and True; where none of the first
+    ``SIDE_LOOK`` admitted is, the best admitted one that stands (:func:`stands_placed`),
+    else the best admitted, and False. Once there is a fallback, placements that would tip
+    over are passed by unseated (standing depends on the rotation only). Each seating
+    spends one of ``budget`` (None: no bound); none left, the search stops there.
+    :func:`_choice` seats the chosen one again."""
+    first, upright, looked = None, None, 0
     for p in ranked:
+        standing = stands_placed(p, c)
+        if first is not None and not standing:
+            continue
+        if budget is not None:
+            if budget.left <= 0:
+                break
+            budget.left -= 1
         seated = seat(p, c, CLEARANCE, c.press)
         if not ok(seated):
             continue
         if prefer is None or prefer(seated):
-            return p
+            return p, True
         first = p if first is None else first
+        upright = p if upright is None and standing else upright
         looked += 1
         if looked >= SIDE_LOOK:
             break
-    return first
+    return (upright or first), False
 
 
 def _choice(p: Placement | None, c: Candidates, explored: bool = False) -> Choice:

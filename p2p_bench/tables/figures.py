@@ -7,10 +7,13 @@
   (the first of the test split) of a Pick2Place checkpoint in the runs folder (the shelf:
   the checkpoint and shell UNet its fully accessible row was evaluated with, as that row's
   JSON names them: :func:`row_checkpoint`), one row each:
-  the first capture, then four insertion views (the chosen one first, framed red), each the
+  the first capture, the same camera once the chosen attempt has run (the episode rebuilt
+  from its seed and the attempt executed again: the placed object where it came to rest),
+  then four insertion views (the chosen one first, framed red), each the
   rendered depth with the best affordance over all grasps (sigmoid of the max logit, colours
-  scaled to the episode's range) laid over it and the chosen pixel marked; the title gives
-  the outcome.
+  scaled to the episode's range) laid over it, the chosen pixel marked and, on the chosen
+  view, the object as the agent placed it (its TSDF's inside voxels at the seated pose,
+  white dots); the titles give the outcome.
 * ``training_curves.png``: every training cell's loss per optimiser step, from the loss log
   beside its checkpoint (``checkpoints/<table>/<cell>.losses.csv``), one panel per table and
   method (each method's loss on its own scale).
@@ -42,8 +45,12 @@ from p2p_bench.tables.paper import (
 )
 from p2p_bench.tables.report import Cell
 from p2p_data.assets.object_library import ObjectLibrary
+from p2p_data.camera import world_to_pixels
 from p2p_data.generation.config import GenConfig
+from p2p_data.geometry import transform_points
 from p2p_data.seeding import episode_seed
+from p2p_data.sim.world import SimEnv
+from p2p_data.tasks import TaskConfig, attempt_view, build_scene
 from p2p_models.checkpoints import load_placer
 from p2p_models.object.shell import ShellPredictor
 from p2p_models.object.shell_net import LearnedShell
@@ -135,6 +142,11 @@ class AffordanceRow:
     rollout: Rollout
     views: list[int]
     maps: list[np.ndarray]
+    after: np.ndarray | None = None
+    """(H, W, 3) uint8: the first capture's camera once the attempt has run; None: no
+    attempt."""
+    after_reason: str = ""
+    """The outcome of that execution (the rollout's, the world being deterministic)."""
 
 
 def affordance_rows(model: PlaceModel, task: str, setting: str, episodes: int,
@@ -149,11 +161,39 @@ def affordance_rows(model: PlaceModel, task: str, setting: str, episodes: int,
     lib = ObjectLibrary("hull")
     rows = []
     for e in range(episodes):
-        r = rollout(decider, task, task_cfg, episode_seed(0, task, "test", e), lib)
+        seed = episode_seed(0, task, "test", e)
+        r = rollout(decider, task, task_cfg, seed, lib)
         c = r.choice.candidates
         views = _views(r, n_views) if c is not None and len(c.grasp_volumes) else []
-        rows.append(AffordanceRow(r, views, [_best_map(model, r, v) for v in views]))
+        after, reason = placed_view(r, task_cfg, lib)
+        rows.append(AffordanceRow(r, views, [_best_map(model, r, v) for v in views], after,
+                                  reason))
     return rows
+
+
+def placed_view(r: Rollout, task_cfg: TaskConfig, lib: ObjectLibrary
+                ) -> tuple[np.ndarray | None, str]:
+    """``(rgb (H, W, 3) uint8, reason)``: the rollout's episode rebuilt from its seed and
+    its attempt executed again, seen by the first capture's camera at the end; ``(None,
+    reason)`` where there was no attempt."""
+    if r.choice.attempt is None:
+        return None, r.reason
+    with SimEnv(task_cfg.sim) as env:
+        scene = build_scene(env, task_cfg, r.seed, lib)
+        outcome, rgb = attempt_view(scene, r.choice.attempt, r.agent_input.captures.camera(0))
+    return rgb, outcome.reason
+
+
+def placed_pixels(r: Rollout) -> np.ndarray:
+    """(N, 2) pixels (u, v) of the chosen view where the agent's model of the object lies
+    once placed: its TSDF's inside voxel centres at the seated pose, projected; (0, 2)
+    without a placement."""
+    c, p = r.choice.candidates, r.choice.placement
+    if c is None or p is None:
+        return np.zeros((0, 2))
+    uv, z = world_to_pixels(transform_points(p.T_world_O, c.tsdf.inside_points()),
+                            c.intrinsics, c.views[p.view])
+    return uv[z > 0]
 
 
 def _draw_row(axes: np.ndarray, e: int, row: AffordanceRow) -> None:
@@ -161,17 +201,23 @@ def _draw_row(axes: np.ndarray, e: int, row: AffordanceRow) -> None:
     axes[0].imshow(r.agent_input.captures.rgb[0])
     axes[0].set_title(f"test {e}: {r.reason}", fontsize=7,
                       color="green" if r.success else "red")
+    if row.after is not None:
+        axes[1].imshow(row.after)
+    axes[1].set_title(f"after: {row.after_reason}", fontsize=7)
     c, p = r.choice.candidates, r.choice.placement
     if c is not None and not row.views:
-        axes[1].set_title("no grasp candidate: no map", fontsize=7)
+        axes[2].set_title("no grasp candidate: no map", fontsize=7)
     lo, hi = (np.nanmin(row.maps), np.nanmax(row.maps)) if row.maps else (0.0, 1.0)
     for j, (v, m) in enumerate(zip(row.views, row.maps, strict=True)):
-        ax = axes[1 + j]
+        ax = axes[2 + j]
         ax.imshow(np.where(c.depths[v] > 0, c.depths[v], np.nan), cmap="gray")
         ax.imshow(m, cmap="jet", alpha=0.55, vmin=lo, vmax=max(hi, lo + 1e-6))
         ax.set_title(f"view {v}", fontsize=7)
         if p is not None and v == p.view:
+            uv = placed_pixels(r)
+            ax.plot(uv[:, 0], uv[:, 1], "w.", markersize=1, alpha=0.5)
             ax.plot(*p.uv, "w+", markersize=10, mew=2)
+            ax.set(xlim=(-0.5, c.depths.shape[2] - 0.5), ylim=(c.depths.shape[1] - 0.5, -0.5))
             for side in ax.spines.values():
                 side.set(edgecolor="red", linewidth=3, visible=True)
     for ax in axes:
@@ -182,8 +228,8 @@ def _draw_row(axes: np.ndarray, e: int, row: AffordanceRow) -> None:
 def draw_affordance_sheet(rows: list[AffordanceRow], title: str, path: Path,
                           n_views: int = 4) -> plt.Figure:
     """Draw the rows (module docstring) to ``path``; the figure, closed."""
-    fig, axes = plt.subplots(len(rows), 1 + n_views,
-                             figsize=(2.2 * (1 + n_views), 2.0 * len(rows)), squeeze=False)
+    fig, axes = plt.subplots(len(rows), 2 + n_views,
+                             figsize=(2.2 * (2 + n_views), 2.0 * len(rows)), squeeze=False)
     for e, row in enumerate(rows):
         _draw_row(axes[e], e, row)
     fig.suptitle(f"Pick2Place affordance maps (best over grasps; blue low, red high, scaled "

@@ -3,7 +3,8 @@
 :data:`TASKS` is the registry (name -> :class:`p2p_data.tasks.base.Task`, as Ravens'
 ``tasks.names``); :func:`get_task` looks a name up with a clear error. Adding a task is one
 module with its :class:`Task` subclass and one line here. :func:`build_scene`,
-:func:`observe` and :func:`run_attempt` work on any task's config or scene.
+:func:`observe`, :func:`run_attempt` and :func:`attempt_view` work on any task's config or
+scene.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from typing import Any
 from p2p_data.assets.object_library import ObjectLibrary
 from p2p_data.errors import UserError
 from p2p_data.sim.world import SimEnv
-from p2p_data.tasks.base import Observation, Task, observe, run_attempt
+from p2p_data.tasks.base import Observation, Task, attempt_view, observe, run_attempt
 from p2p_data.tasks.block_insertion import BlockInsertion, BlockScene, BlockTaskConfig
 from p2p_data.tasks.shelf_placing import ShelfPlacing
 from p2p_data.tasks.shelf_scene import ShelfScene, ShelfTaskConfig
@@ -24,8 +25,8 @@ _BY_CONFIG: dict[type, Task] = {t.config_type: t for t in TASKS.values()}
 Scene = ShelfScene | BlockScene
 TaskConfig = ShelfTaskConfig | BlockTaskConfig
 
-__all__ = ["TASKS", "Observation", "Scene", "Task", "TaskConfig", "build_scene", "get_task",
-           "observe", "run_attempt", "task_of"]
+__all__ = ["TASKS", "Observation", "Scene", "Task", "TaskConfig", "attempt_view", "build_scene",
+           "get_task", "observe", "run_attempt", "task_of"]
 
 
 def get_task(name: str) -> Task:

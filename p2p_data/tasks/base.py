@@ -30,6 +30,7 @@ import numpy as np
 import trimesh
 
 from p2p_data.assets.object_library import ObjectLibrary
+from p2p_data.camera import Camera
 from p2p_data.geometry import OrientedBox
 from p2p_data.sim.attempt import Attempt, Outcome, execute
 from p2p_data.sim.captures import CaptureConfig, CaptureSet, capture
@@ -231,7 +232,15 @@ def observe(scene: Any) -> Observation:
 def run_attempt(scene: Any, attempt: Attempt) -> Outcome:
     """Execute ``attempt`` on the scene's initial state, in a world rebuilt from its snapshot
     (never in ``scene.env``, whose contact bookkeeping remembers earlier attempts)."""
+    return attempt_view(scene, attempt, None)[0]
+
+
+def attempt_view(scene: Any, attempt: Attempt, camera: Camera | None
+                 ) -> tuple[Outcome, np.ndarray | None]:
+    """:func:`run_attempt`'s outcome and, with a ``camera``, its (H, W, 3) uint8 RGB render
+    of the world once the attempt has ended (the object released and settled)."""
     with SimEnv.from_snapshot(scene.snapshot) as env:
         ex = execute(env, scene.gripper.in_env(env), scene.target, attempt,
                      scene.config.attempt, scene.workspace)
-        return scene.evaluate(ex, env)
+        outcome = scene.evaluate(ex, env)
+        return outcome, None if camera is None else env.render(camera).rgb

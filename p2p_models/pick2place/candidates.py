@@ -39,6 +39,7 @@ From an :class:`p2p_data.tasks.agent_input.AgentInput`:
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 import torch
@@ -54,7 +55,7 @@ from p2p_models.object.shell import Shell, ShellPredictor, reconstruct
 from p2p_models.object.suction_grasps import SuctionGraspConfig, sample_suction_grasps
 from p2p_models.object.tsdf import ObjectTSDF, TSDFConfig, shell_tsdf
 from p2p_models.pick2place.policy import grasp_tsdfs
-from p2p_models.pick2place.standing import centred_hull, stands
+from p2p_models.pick2place.standing import centred_hull, placement_margin, stands
 from p2p_models.scene.representation import SceneRepresentation, TSDFScene
 from p2p_models.scene.views import content_centre, hide_below, insertion_directions, view_pose
 
@@ -240,6 +241,22 @@ class Candidates:
     """Gap (m) a placement should leave to the scene beside it, across ``a_insert``
     (:attr:`p2p_data.tasks.base.Task.side_margin`, :func:`p2p_models.pick2place.seating.
     side_clear`); 0: none asked."""
+    placed_support: float | None = None
+    """Where placing must leave the object standing, how far (m) inside its base a chosen
+    placement should put the modelled object's centre of mass
+    (:attr:`CandidateConfig.placed_support`, :meth:`placed_margin`); None: not asked."""
+
+    @cached_property
+    def hull(self) -> np.ndarray:
+        """(M, 3) the modelled object's convex hull vertices, world axes at the pick, less
+        their centre of mass (:func:`p2p_models.pick2place.standing.centred_hull`, m)."""
+        return centred_hull(np.concatenate(self.shell.points("world")))
+
+    def placed_margin(self, T_pick: np.ndarray, T_place: np.ndarray) -> float:
+        """How far (m) inside its base the modelled object stands when picked at ``T_pick``
+        and placed at ``T_place`` (4, 4, world); negative where it tips over
+        (:func:`p2p_models.pick2place.standing.placement_margin`)."""
+        return placement_margin(self.hull, T_pick[:3, :3], T_place[:3, :3])
 
     def view_depth(self, T_world_V: np.ndarray) -> np.ndarray:
         """(H, W) float32 depth (m) of a placement view at ``T_world_V``, 0 = nothing (and
@@ -331,7 +348,7 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     return Candidates(shell, tsdf, grasps, volumes, scene, intr, dirs, views, depths,
                       target, distance, cfg.press, floor, get_task(inp.task).seat_gap,
                       cfg.places_on_floor, cfg.distinct_places,
-                      get_task(inp.task).side_margin)
+                      get_task(inp.task).side_margin, cfg.placed_support)
 
 
 def view_target(inp: AgentInput, shell: Shell, cfg: CandidateConfig) -> np.ndarray:

@@ -13,7 +13,9 @@ stands along none of the views' directions are left out before the diverse ones 
 chosen (:attr:`p2p_models.pick2place.candidates.CandidateConfig.placed_support`): the
 ``oracle-choice`` rung found that with the grasps chosen without it, 17 of the first 45
 test scenes offered no placement that passed ground truth (30 of those 45 succeeded with
-it, 27 without).
+it, 27 without). A grasp that stands along some direction may still tip along the one a
+decision takes: :func:`placement_margin` checks the chosen (pick, place) itself
+(:func:`p2p_bench.methods.rollout.settles`).
 """
 
 from __future__ import annotations
@@ -46,6 +48,13 @@ def placed_margins(hull: np.ndarray, R_world_G: np.ndarray, directions: np.ndarr
     negative where it tips over (module docstring)."""
     return np.array([support_margin(hull @ (insertion_rotation(d) @ R_world_G.T).T, BASE_TOL)
                      for d in directions])
+
+
+def placement_margin(hull: np.ndarray, R_pick: np.ndarray, R_place: np.ndarray) -> float:
+    """m: how far inside its base the centred ``hull`` (M, 3, world axes at the pick)
+    stands once a gripper at rotation ``R_pick`` (3, 3, world) has carried it to rotation
+    ``R_place``: the object turns by ``R_place R_pick^T``; negative where it tips over."""
+    return support_margin(hull @ (R_place @ R_pick.T).T, BASE_TOL)
 
 
 def stands(hull: np.ndarray, directions: np.ndarray, min_support: float

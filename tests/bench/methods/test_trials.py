@@ -25,6 +25,7 @@ from p2p_bench.methods.rollout import (
     region_pixels,
     settles,
     shift_range,
+    stands_placed,
 )
 from p2p_bench.methods.trials import (
     CHOSEN,
@@ -174,18 +175,25 @@ def test_region_pixels_are_the_placements_that_put_the_object_in_the_region(
     assert not explored
     assert chosen is None or ok(seat(chosen, c, CLEARANCE, c.press))
     # the seated check itself, over admitted placements in a random order: the first
-    # that stays in the region once seated and leaves the side margin, else the first
-    # that stays, and None where none does
+    # that stays in the region once seated and settles, else a fallback that stays (the
+    # first that stands, else the first), and None where none stays
     order = [placement_at(c, int(v), int(g), (int(u), int(y)))
              for v, g, y, u in admitted[rng.choice(len(admitted), 60)]]
     stays = [ok(seat(p, c, CLEARANCE, c.press)) for p in order]
     assert 0 < sum(stays) < len(stays)
-    window = [i for i, s in enumerate(stays) if s][:SIDE_LOOK]
     prefer = settles(c, inp.target_region)
-    liked = [i for i in window if prefer(seat(order[i], c, CLEARANCE, c.press))]
-    assert _first_seated(order, c, ok, prefer) is order[(liked or window)[0]]
-    assert _first_seated(order, c, ok) is order[window[0]]
-    assert _first_seated([p for p, s in zip(order, stays, strict=True) if not s], c, ok) is None
+    liked = [i for i, s in enumerate(stays) if s and prefer(seat(order[i], c, CLEARANCE,
+                                                                 c.press))]
+    got, settled = _first_seated(order, c, ok, prefer)
+    assert settled == bool(liked) or len([s for s in stays if s]) > SIDE_LOOK
+    if settled:
+        assert got is order[liked[0]]
+    else:
+        upright = [i for i, s in enumerate(stays) if s and stands_placed(order[i], c)]
+        assert got is order[(upright or [stays.index(True)])[0]]
+    assert _first_seated(order, c, ok) == (order[stays.index(True)], True)
+    assert _first_seated([p for p, s in zip(order, stays, strict=True) if not s], c,
+                         ok) == (None, False)
 
 
 def test_shift_range_is_the_interval_of_shifts_that_fit_the_box():
@@ -477,11 +485,55 @@ def test_upward_pixels_are_the_floor_not_the_wall():
     assert floor[v, u] > 0
 
 
-@pytest.mark.parametrize("liked, chosen", [({2}, 2), (set(), 0), ({0, 2}, 0)])
+@pytest.mark.parametrize("liked, chosen", [({2}, (2, True)), (set(), (0, False)),
+                                           ({0, 2}, (0, True))])
 def test_the_choice_prefers_a_placement_that_settles(monkeypatch, liked, chosen):
     """Among admitted placements, the first that ``prefer`` accepts; none: the first."""
     import p2p_bench.methods.rollout as ro
     monkeypatch.setattr(ro, "seat", lambda p, *a: p)
-    c = SimpleNamespace(press=0.0)
+    c = SimpleNamespace(press=0.0, placed_support=None)
     assert _first_seated([0, 1, 2, 3], c, lambda p: p != 1, lambda p: p in liked) == chosen
-    assert _first_seated([1], c, lambda p: p != 1, lambda p: True) is None
+    assert _first_seated([1], c, lambda p: p != 1, lambda p: True) == (None, False)
+
+
+def test_the_fallback_stands_and_tipping_placements_are_not_seated(monkeypatch):
+    """With none settled, the first admitted placement that stands is the fallback; once
+    there is a fallback, a placement that would tip over is passed by without seating."""
+    import p2p_bench.methods.rollout as ro
+    seated = []
+    monkeypatch.setattr(ro, "seat", lambda p, *a: seated.append(p) or p)
+    margins = {0: -1.0, 1: -1.0, 2: 0.02, 3: -1.0, 4: 0.03}
+    c = SimpleNamespace(press=0.0, placed_support=0.005,
+                        placed_margin=lambda T_pick, T_place: margins[T_pick])
+    order = [SimpleNamespace(T_pick=i, T_place=None, i=i) for i in range(5)]
+    got, settled = _first_seated(order, c, lambda p: True, lambda p: False)
+    assert (got.i, settled) == (2, False)
+    assert [p.i for p in seated] == [0, 2, 4]  # 1 and 3 tip: not seated
+    got, settled = _first_seated(order[:2], c, lambda p: True, lambda p: False)
+    assert (got.i, settled) == (0, False)  # none stands: the first admitted
+    budget = ro.SeatBudget(2)  # two seatings: 0 and 2; 4, which stands, is not reached
+    seated.clear()
+    assert _first_seated(order, c, lambda p: True, lambda p: p.i == 4, budget)[0].i == 2
+    assert [p.i for p in seated] == [0, 2] and budget.left == 0
+
+
+def test_a_settled_placement_in_a_later_tier_beats_an_earlier_fallback(monkeypatch):
+    """:func:`_region_choice` searches every pixel tier (and distinct places) for one that
+    settles before it takes the first tier's fallback."""
+    import p2p_bench.methods.rollout as ro
+    monkeypatch.setattr(ro, "seat", lambda p, *a: p)
+    monkeypatch.setattr(ro, "pixel_tiers", lambda c, region: ["a", "b"])
+    c = SimpleNamespace(press=0.0, placed_support=None, distinct_places=True)
+    lists = {("a", False): [1, 2], ("a", True): [3], ("b", False): [4, 5], ("b", True): [6]}
+
+    def ranked(pixels, distinct):
+        return lists[(pixels, distinct)]
+    for liked, chosen in (({5}, 5), ({3, 5}, 3), (set(), 1)):
+        monkeypatch.setattr(ro, "settles", lambda c, region, liked=liked: liked.__contains__)
+        assert ro._region_choice(ranked, c, None, lambda p: True) == chosen
+    monkeypatch.setattr(ro, "settles", lambda c, region: lambda p: False)
+    assert ro._region_choice(ranked, c, None, lambda p: p > 3) == 4
+    assert ro._region_choice(ranked, c, None, lambda p: False) is None
+    monkeypatch.setattr(ro, "settles", lambda c, region: {5}.__contains__)
+    monkeypatch.setattr(ro, "SEAT_BUDGET", 3)  # 1, 2, 3 seated: the search ends before 5
+    assert ro._region_choice(ranked, c, None, lambda p: True) == 1

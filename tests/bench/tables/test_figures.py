@@ -71,15 +71,26 @@ def test_affordance_sheet_draws_each_view_s_best_map_over_grasps(tmp_path):
     assert np.allclose(row.maps[1][seen], each.amax(0).numpy()[seen], atol=1e-6)
     assert not np.allclose(row.maps[1][seen], each[0].numpy()[seen], atol=1e-3)
     assert np.isnan(row.maps[1][~seen]).all()
+    # the attempt run again ends as the rollout did, and the camera sees the scene changed
+    assert row.after_reason == row.rollout.reason
+    first = row.rollout.agent_input.captures.rgb[0]
+    assert row.after.shape == first.shape and (row.after != first).any()
     fig = draw_affordance_sheet([row], "test", tmp_path / "a.png")
     axes = fig.axes
-    assert axes[1].get_title() == f"view {p.view}" and axes[2].get_title() == f"view {v}"
-    assert np.allclose(np.ma.filled(axes[2].images[1].get_array(), np.nan)[seen],
+    assert axes[1].get_title() == f"after: {row.rollout.reason}"
+    assert (axes[1].images[0].get_array() == row.after).all()
+    assert axes[2].get_title() == f"view {p.view}" and axes[3].get_title() == f"view {v}"
+    assert np.allclose(np.ma.filled(axes[3].images[1].get_array(), np.nan)[seen],
                        row.maps[1][seen])
-    assert axes[1].spines["top"].get_edgecolor()[:3] == (1.0, 0.0, 0.0)  # chosen: red frame
+    assert axes[2].spines["top"].get_edgecolor()[:3] == (1.0, 0.0, 0.0)  # chosen: red frame
+    # the placed object's dots are its inside voxels projected into the chosen view: the
+    # placement's own pixel lies among them (the object is placed about the pixel's hit)
+    dots = axes[2].lines[0].get_xydata()
+    assert len(dots) == len(c.tsdf.inside_points())
+    assert np.linalg.norm(dots - np.asarray(p.uv), axis=1).min() < 3.0
     assert axes[0].get_title().startswith(f"test 0: {row.rollout.reason}")
     h, w = mpimg.imread(tmp_path / "a.png").shape[:2]
-    assert (w, h) == (int(2.2 * 5 * 110), int(2.0 * 110))
+    assert (w, h) == (int(2.2 * 6 * 110), int(2.0 * 110))
 
 
 def test_the_checkpoint_with_most_demos_is_drawn(tmp_path):

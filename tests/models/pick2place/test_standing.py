@@ -82,3 +82,42 @@ def test_a_task_whose_placements_stand_grasps_at_its_directions_tilts():
     names = {f.name for f in fields(GraspConfig)}
     for task in TASKS:
         assert {n for n, _ in get_task(task).grasp_settings} <= names
+
+
+def _turn_about(axis: np.ndarray, deg: float) -> np.ndarray:
+    return trimesh.transformations.rotation_matrix(np.radians(deg), axis)[:3, :3]
+
+
+@pytest.mark.parametrize("deg, margin", [(0.0, PLATE[1] / 2), (90.0, PLATE[2] / 2),
+                                         (45.0, -np.inf), (-90.0, PLATE[2] / 2)])
+def test_a_chosen_placement_stands_as_its_rotation_leaves_the_plate(deg, margin):
+    """The (pick, place) pair itself: a place rotation equal to the pick's keeps the plate
+    flat (5 cm inside its 10 cm width); the place turned 90 degrees about the closing
+    axis stands it on its 6 mm edge (3 mm); 45 degrees balances it on an edge (no area)."""
+    from types import SimpleNamespace
+
+    from p2p_models.pick2place.candidates import Candidates
+    from p2p_models.pick2place.standing import placement_margin
+    hull = _plate_hull()
+    side = insertion_rotation(INTO_SHELF[0])
+    place = _turn_about(np.array([1.0, 0.0, 0.0]), deg) @ side
+    assert placement_margin(hull, side, place) == pytest.approx(margin, abs=1e-6)
+    c = SimpleNamespace(hull=hull)
+    T_pick, T_place = make_transform(side, (0.3, -0.1, 0.5)), make_transform(place, (0, 0, 1))
+    assert Candidates.placed_margin(c, T_pick, T_place) == pytest.approx(margin, abs=1e-6)
+
+
+@pytest.mark.parametrize("margin, support, kept", [(0.004, 0.005, False),
+                                                   (0.006, 0.005, True),
+                                                   (-np.inf, None, True)])
+def test_the_decision_prefers_only_placements_that_stand(monkeypatch, margin, support, kept):
+    """:func:`settles` refuses a placement whose modelled object would stand less than the
+    candidates' ``placed_support`` inside its base; without one it does not ask."""
+    from types import SimpleNamespace
+
+    import p2p_bench.methods.rollout as ro
+    monkeypatch.setattr(ro, "side_clear", lambda p, c: True)
+    c = SimpleNamespace(placed_support=support, places_on_floor=False,
+                        placed_margin=lambda T_pick, T_place: margin)
+    p = SimpleNamespace(T_pick=np.eye(4), T_place=np.eye(4))
+    assert ro.settles(c, None)(p) is kept
