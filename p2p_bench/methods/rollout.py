@@ -67,7 +67,12 @@ from p2p_models.pick2place.candidates import (
 from p2p_models.pick2place.ensemble import PlaceModel
 from p2p_models.pick2place.ground_truth import GoalScorer
 from p2p_models.pick2place.labels import CLEARANCE
-from p2p_models.pick2place.policy import Placement, best_feasible, rank_placements
+from p2p_models.pick2place.policy import (
+    Placement,
+    best_feasible,
+    rank_placements,
+    score_maps,
+)
 from p2p_models.pick2place.refinement import model_view_scores, refine, top_views
 from p2p_models.pick2place.seating import rests_low, seat, side_clear
 
@@ -326,13 +331,15 @@ def decide(model: PlaceModel, c: Candidates, workspace: Workspace,
         c, scores = refine(c, model_view_scores(model, kernels), refine_cfg)
         c = top_views(c, scores, ranked_views)
     ws, inside = admissible(workspace), in_region(c, region)
+    maps = (score_maps(model, c.depths, kernels)
+            if region is not None and kernels is not None else None)  # every tier ranks them
 
     def ranked(pixels: np.ndarray | None, distinct: bool = False) -> list[Placement]:
         return rank_placements(model, c.depths, c.views, c.intrinsics, c.grasps, c.tsdf,
                                c.T_world_C, top=top if region is None else REGION_TOP,
                                clearance=CLEARANCE, volumes=c.grasp_volumes,
                                kernels=kernels, refine_peak=refine_peak and region is None,
-                               pixels=pixels, one_grasp_per_pixel=distinct)
+                               pixels=pixels, one_grasp_per_pixel=distinct, maps=maps)
     if region is None:  # seated by _choice
         return best_feasible(ranked(None), lambda p: ws(p) and inside(p)), False, c
     return _region_choice(ranked, c, region, lambda p: ws(p) and inside(p)), False, c
@@ -345,12 +352,13 @@ def _region_choice(ranked: Callable[[np.ndarray | None, bool], list[Placement]],
     that ``ok`` admits once seated and that :func:`settles` (:func:`_first_seated`), of
     ``ranked(pixels, distinct)``, over :func:`pixel_tiers` in turn, each at every grasp
     then at distinct places, as the candidates say (:func:`decide`'s docstring); where none
-    settles in any, the fallback of the first that admits one. At most ``SEAT_BUDGET``
-    placements are seated in all (each a render of the scene)."""
+    settles in any, the fallback of the first that admits one. Once one is admitted, at
+    most ``SEAT_BUDGET`` more placements are seated in all (each a render of the scene);
+    until then, as many as it takes."""
     prefer, fallback, budget = settles(c, region), None, SeatBudget(SEAT_BUDGET)
     for pixels in pixel_tiers(c, region):
         for distinct in (False, True)[:1 + c.distinct_places]:
-            if budget.left <= 0:
+            if budget.armed and budget.left <= 0:
                 return fallback
             chosen, settled = _first_seated(ranked(pixels, distinct), c, ok, prefer, budget)
             if settled:
@@ -359,17 +367,20 @@ def _region_choice(ranked: Callable[[np.ndarray | None, bool], list[Placement]],
     return fallback
 
 
-SEAT_BUDGET = 1200
-"""Placements :func:`_region_choice` seats at most, over every tier (about 5 ms each: a
-narrow render of the scene). Searching every tier for one that settles seated 4560 on a
-test scene (episode 2) where none did, 27 of its decision's 41 s."""
+SEAT_BUDGET = 600
+"""Placements :func:`_region_choice` seats at most, over every tier, once it has a
+fallback (about 5 ms each: a narrow render of the scene). Searching every tier for one
+that settles, unbounded, seated 4560 on a test scene (episode 2) where none did, 27 of its
+decision's 41 s."""
 
 
 @dataclass
 class SeatBudget:
-    """How many more placements a decision may seat (:data:`SEAT_BUDGET`)."""
+    """How many more placements a decision may seat (:data:`SEAT_BUDGET`) once ``armed``:
+    once some placement is admitted (the fallback)."""
 
     left: int
+    armed: bool = False
 
 
 SIDE_LOOK = 50
@@ -407,15 +418,17 @@ def _first_seated(ranked: list[Placement], c: Candidates, ok: Callable[[Placemen
     accepts seated (:func:`settles`), as ranked, and True; where none of the first
     ``SIDE_LOOK`` admitted is, the best admitted one that stands (:func:`stands_placed`),
     else the best admitted, and False. Once there is a fallback, placements that would tip
-    over are passed by unseated (standing depends on the rotation only). Each seating
-    spends one of ``budget`` (None: no bound); none left, the search stops there.
+    over are passed by unseated (standing depends on the rotation only). Once ``budget``
+    is armed (a fallback found here or in an earlier call), each seating spends one of it
+    and, none left, the search stops there (None: no bound).
     :func:`_choice` seats the chosen one again."""
     first, upright, looked = None, None, 0
     for p in ranked:
+        armed = budget is not None and budget.armed
         standing = stands_placed(p, c)
-        if first is not None and not standing:
+        if (first is not None or armed) and not standing:
             continue
-        if budget is not None:
+        if armed:
             if budget.left <= 0:
                 break
             budget.left -= 1
@@ -425,6 +438,8 @@ def _first_seated(ranked: list[Placement], c: Candidates, ok: Callable[[Placemen
         if prefer is None or prefer(seated):
             return p, True
         first = p if first is None else first
+        if budget is not None:
+            budget.armed = True
         upright = p if upright is None and standing else upright
         looked += 1
         if looked >= SIDE_LOOK:

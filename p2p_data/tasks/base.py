@@ -111,6 +111,9 @@ class Task(ABC):
     ``a_insert``, where any contact on the way fails (the shelf): the object's surface lies
     up to half a voxel beyond the inside voxels its seating is checked with, and the scene's
     reconstruction errs by millimetres."""
+    shell_on_support: bool = False
+    """The object to place lies on the support (``support_z``) when seen: an agent cuts its
+    modelled shell at that plane (:func:`p2p_models.object.shell.clip_below`)."""
     side_margin: float = 0.0
     """Gap (m) an agent prefers its placement to leave to the scene beside the object,
     across ``a_insert``, where touching anything fails (the shelf): its modelled object is

@@ -60,6 +60,7 @@ class ShelfPlacing(Task):
     seat_gap = 0.008
     """Half a voxel (4 mm) and 4 mm of reconstruction error: the object is released 13 mm
     short of the board or wall it would touch, and falls that far."""
+    shell_on_support = True
     side_margin = 0.008
     """One voxel: the modelled object's inside-voxel centres, grown by it, reach about its
     true surface."""

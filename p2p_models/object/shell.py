@@ -137,6 +137,24 @@ def reconstruct(predictor: ShellPredictor, depth: np.ndarray, mask: np.ndarray,
     return Shell(entry, exit_, mask, intr, np.asarray(T_world_cam, float))
 
 
+def clip_below(shell: Shell, floor_z: float) -> Shell:
+    """``shell`` with each pixel's exit depth cut where its ray passes below the world plane
+    z = ``floor_z`` (m), never in front of its entry: an object lying on a support does not
+    reach under it, whatever a predictor says of its unseen back (the learned shell's
+    lowest point lay a median 8 mm under the true object's on the first 29 shelf test
+    scenes, down to 48 mm; the true shell's within 0.1 mm)."""
+    R, C = shell.T_world_cam[:3, :3], shell.T_world_cam[:3, 3]
+    u, v = pixel_grid(shell.intrinsics)
+    intr = shell.intrinsics
+    down = (R[2, 0] * (u - intr.cx) / intr.fx + R[2, 1] * (v - intr.cy) / intr.fy
+            + R[2, 2])  # world z per unit of z-depth along each pixel's ray
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_floor = np.where(down < 0, (floor_z - C[2]) / down, np.inf)
+    cut = np.minimum(shell.exit, np.maximum(shell.entry, t_floor))
+    exit_ = np.where(shell.mask, cut, 0.0).astype(np.float32)
+    return Shell(shell.entry, exit_, shell.mask, shell.intrinsics, shell.T_world_cam)
+
+
 def render_shell(mesh_world: trimesh.Trimesh, intr: Intrinsics, T_world_cam: np.ndarray
                  ) -> Shell:
     """The exact shell of a mesh seen by a camera (ray casting every pixel): the ground truth

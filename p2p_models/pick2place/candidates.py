@@ -51,7 +51,7 @@ from p2p_data.tasks import get_task
 from p2p_data.tasks.agent_input import AgentInput
 from p2p_models.object.grasps import Grasp, GraspConfig, sample_grasps
 from p2p_models.object.predictors import check_shell, shell_factory
-from p2p_models.object.shell import Shell, ShellPredictor, reconstruct
+from p2p_models.object.shell import Shell, ShellPredictor, clip_below, reconstruct
 from p2p_models.object.suction_grasps import SuctionGraspConfig, sample_suction_grasps
 from p2p_models.object.tsdf import ObjectTSDF, TSDFConfig, shell_tsdf
 from p2p_models.pick2place.policy import grasp_tsdfs
@@ -67,6 +67,10 @@ PATCH_DISTANCE = 1.5
 PATCH_SIZE = 0.24
 """Width (m) the seating view covers at the placement (the largest object is 0.2 m)."""
 PATCH_PIXELS = 96
+SUPPORT_CLIP = 0.002
+"""Metres under the support's plane that a shell lying on it is cut
+(:attr:`CandidateConfig.shell_on_support`): the true shell never reaches it (objects rest
+on the plane within pybullet's contact tolerance), so the cut leaves it as it is."""
 FLOOR_BELOW = 0.004
 FLOOR_ABOVE = 0.008
 """Metres under and over a target region's floor that a pixel's perceived surface may lie to
@@ -157,6 +161,10 @@ class CandidateConfig:
     distinct_places: bool = False
     """Where no ranked placement is admissible, each (view, pixel) is ranked again with its
     best grasp only (:attr:`p2p_data.tasks.base.Task.distinct_places`)."""
+    shell_on_support: bool = False
+    """The shell is cut ``SUPPORT_CLIP`` m under the support's plane
+    (:attr:`p2p_data.tasks.base.Task.shell_on_support`,
+    :func:`p2p_models.object.shell.clip_below`)."""
     placed_support: float | None = None
     """Parallel jaw: only grasps whose placement of the modelled object stands this many m
     inside its base along at least one of the coarse directions are chosen
@@ -194,6 +202,7 @@ class CandidateConfig:
                            view_on_content=spec.views_on_content,
                            places_on_floor=spec.places_on_floor,
                            distinct_places=spec.distinct_places,
+                           shell_on_support=spec.shell_on_support,
                            placed_support=spec.placed_support),
                        **changes)
 
@@ -332,6 +341,8 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     cam = inp.object_camera
     shell = reconstruct(shell_predictor or _predictor(inp, cfg), inp.object_depth,
                         inp.object_mask, cam.intrinsics, cam.T_world_cam)
+    if cfg.shell_on_support:
+        shell = clip_below(shell, inp.support_z - SUPPORT_CLIP)
     tsdf = shell_tsdf(shell, cfg.tsdf)
     grasps = pick_candidates(shell, inp, cfg, rng) if with_picks else []
     volumes = (grasp_tsdfs(tsdf, grasps, cam.T_world_cam[:3, :3]) if grasps

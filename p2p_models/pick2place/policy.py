@@ -81,20 +81,35 @@ def _chunk_maps(model: AffordanceModel, d: torch.Tensor, kernels: torch.Tensor,
     return model.upsample(grid, tuple(d.shape[-2:])), grid
 
 
+@torch.no_grad()
+def score_maps(model: AffordanceModel, depths: np.ndarray, kernels: torch.Tensor,
+               chunk: int = 16) -> torch.Tensor:
+    """(V, K, H, W) logits of every view ``depths`` (V, H, W) (m) with every encoded volume
+    ``kernels``, ``chunk`` views at a time: what :func:`rank_placements` scores, made once
+    for a decision that ranks several pixel sets (``maps``)."""
+    return torch.cat([model.scores(torch.as_tensor(depths[v0:v0 + chunk], dtype=torch.float32),
+                                   kernels=kernels)
+                      for v0 in range(0, len(depths), chunk)])
+
+
 def _top_pixels(model: AffordanceModel, depths: np.ndarray, kernels: torch.Tensor, top: int,
                 chunk: int, with_grids: bool, pixels: np.ndarray | None = None,
-                one_grasp_per_pixel: bool = False
+                one_grasp_per_pixel: bool = False, maps: torch.Tensor | None = None
                 ) -> tuple[list[tuple[float, int, int, int, int]], Grids]:
     """The ``top`` best (logit, view, grasp, u, v) over all maps, ``chunk`` views at a
     time, and, ``with_grids``, the grids of their maps (:func:`_chunk_maps`); only pixels
     that see something and, given ``pixels`` (V, H, W) or (V, K, H, W) bool (per view, or
     per view and grasp), that it admits; ``one_grasp_per_pixel``: each (view, pixel) only
-    with its best-scoring grasp, so the ``top`` are as many places."""
+    with its best-scoring grasp, so the ``top`` are as many places; ``maps`` the views'
+    logits if already made (:func:`score_maps`; not with ``with_grids``)."""
+    if maps is not None and with_grids:
+        raise ValueError("precomputed maps carry no grids: rank them without refine_peak")
     best: list[tuple[float, int, int, int, int]] = []
     grids: Grids = {}
     for v0 in range(0, len(depths), chunk):
         d = torch.as_tensor(depths[v0:v0 + chunk], dtype=torch.float32)
-        scores, grid = _chunk_maps(model, d, kernels, with_grids)
+        scores, grid = ((maps[v0:v0 + chunk], None) if maps is not None
+                        else _chunk_maps(model, d, kernels, with_grids))
         valid = (d > 0)[:, None]
         if pixels is not None:
             mask = torch.from_numpy(np.asarray(pixels[v0:v0 + chunk], bool))
@@ -161,8 +176,8 @@ def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarra
                     T_world_C: np.ndarray, top: int = 100, clearance: float = 0.005,
                     volumes: torch.Tensor | None = None, chunk: int = 16,
                     kernels: torch.Tensor | None = None, refine_peak: bool = True,
-                    pixels: np.ndarray | None = None, one_grasp_per_pixel: bool = False
-                    ) -> list[Placement]:
+                    pixels: np.ndarray | None = None, one_grasp_per_pixel: bool = False,
+                    maps: torch.Tensor | None = None) -> list[Placement]:
     """The ``top`` best placements over ``depths`` (V, H, W) (m) rendered from ``views``
     (V, 4, 4) ``T_world_V``, for ``grasps`` on the object whose TSDF is ``tsdf``, captured by
     the object view at ``T_world_C``; ``volumes`` the grasps' rotated TSDFs and ``kernels``
@@ -172,7 +187,9 @@ def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarra
     (view, pixel) ranked with its best grasp only, so that the ``top`` are as many distinct
     places (the best few hundred of all (view, grasp, pixel) triples can be a few pixels
     with every grasp: the round-10 shelf checkpoint's best 2000 on a test scene were 31
-    pixels, each with all 72 grasps).
+    pixels, each with all 72 grasps); ``maps`` (V, K, H, W) the logits of every view and
+    grasp if already made (:func:`score_maps`, without ``refine_peak``): nothing is scored
+    again.
     Each grasp's TSDF is encoded once; views are scored ``chunk`` at a time, each encoded
     once (its maps' grids kept for the refinement)."""
     if not grasps:
@@ -186,7 +203,7 @@ def rank_placements(model: AffordanceModel, depths: np.ndarray, views: np.ndarra
     out = []
     refine = refine_peak and not model.cfg.subpixel
     best, grids = _top_pixels(model, depths, kernels, top, chunk, refine, pixels,
-                              one_grasp_per_pixel)
+                              one_grasp_per_pixel, maps)
     for val, vi, gi, x, y in best:
         T_pick = grasps[gi].T_world_G
         at: tuple[float, float] = (x, y)

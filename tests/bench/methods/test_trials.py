@@ -511,10 +511,13 @@ def test_the_fallback_stands_and_tipping_placements_are_not_seated(monkeypatch):
     assert [p.i for p in seated] == [0, 2, 4]  # 1 and 3 tip: not seated
     got, settled = _first_seated(order[:2], c, lambda p: True, lambda p: False)
     assert (got.i, settled) == (0, False)  # none stands: the first admitted
-    budget = ro.SeatBudget(2)  # two seatings: 0 and 2; 4, which stands, is not reached
+    budget = ro.SeatBudget(1)  # 0 admitted arms it; one more seating, 2; 4 not reached
     seated.clear()
     assert _first_seated(order, c, lambda p: True, lambda p: p.i == 4, budget)[0].i == 2
-    assert [p.i for p in seated] == [0, 2] and budget.left == 0
+    assert [p.i for p in seated] == [0, 2] and budget.left == 0 and budget.armed
+    budget = ro.SeatBudget(1)  # nothing admitted: the budget is never armed nor spent
+    assert _first_seated(order, c, lambda p: False, lambda p: True, budget) == (None, False)
+    assert (budget.left, budget.armed) == (1, False)
 
 
 def test_a_settled_placement_in_a_later_tier_beats_an_earlier_fallback(monkeypatch):
@@ -535,5 +538,9 @@ def test_a_settled_placement_in_a_later_tier_beats_an_earlier_fallback(monkeypat
     assert ro._region_choice(ranked, c, None, lambda p: p > 3) == 4
     assert ro._region_choice(ranked, c, None, lambda p: False) is None
     monkeypatch.setattr(ro, "settles", lambda c, region: {5}.__contains__)
-    monkeypatch.setattr(ro, "SEAT_BUDGET", 3)  # 1, 2, 3 seated: the search ends before 5
+    monkeypatch.setattr(ro, "SEAT_BUDGET", 3)  # 1 admitted, then 2, 3, 4: ends before 5
     assert ro._region_choice(ranked, c, None, lambda p: True) == 1
+    monkeypatch.setattr(ro, "SEAT_BUDGET", 4)
+    assert ro._region_choice(ranked, c, None, lambda p: True) == 5
+    monkeypatch.setattr(ro, "SEAT_BUDGET", 0)  # until one is admitted, no bound
+    assert ro._region_choice(ranked, c, None, lambda p: p == 4) == 4

@@ -57,6 +57,33 @@ def test_oracle_exit_of_a_sphere_matches_its_far_side():
     assert np.abs(np.linalg.norm(front - centre, axis=1) - r).max() < 1e-3
 
 
+def test_a_shell_is_cut_at_the_support_it_lies_on():
+    """A box resting on z = 0 seen obliquely: its true shell keeps every exit under a cut
+    2 mm below the plane; a shell whose back reaches 5 cm too deep is cut where each ray
+    crosses the plane (exit points at the plane's height, none below), and a pixel whose
+    entry is already below keeps its entry as exit."""
+    from p2p_models.object.shell import clip_below
+    box = trimesh.creation.box((0.06, 0.06, 0.04))
+    box.apply_translation((0.0, 0.0, 0.02))  # resting on z = 0
+    cam = look_at((0.0, -0.3, 0.25), (0.0, 0.0, 0.02))
+    shell = render_shell(box, INTR, cam)
+    same = clip_below(shell, -0.002)
+    assert np.array_equal(same.exit, shell.exit) and same.entry is shell.entry
+    deep = Shell(shell.entry, np.where(shell.mask, shell.exit + 0.05, 0.0).astype(np.float32),
+                 shell.mask, INTR, cam)
+    assert deep.points("world")[1][:, 2].min() < -0.03
+    cut = clip_below(deep, 0.0)
+    back = cut.points("world")[1]
+    assert back[:, 2].min() > -1e-5
+    # the cut is the ray's crossing of the plane: the true back (the box's bottom face)
+    # lies on it where the ray leaves through the bottom, so there the cut restores it
+    assert np.median(np.abs(cut.exit - shell.exit)[shell.mask]) < 1e-4
+    assert (cut.exit[~shell.mask] == 0).all()
+    assert (cut.exit >= cut.entry).all()
+    high = clip_below(shell, 0.05)  # a plane over the whole box: exit = entry everywhere
+    assert np.array_equal(high.exit[shell.mask], shell.entry[shell.mask])
+
+
 def test_crop_and_uncrop_invert_within_the_image():
     img = np.arange(120 * 160, dtype=np.float32).reshape(120, 160)
     mask = np.zeros((120, 160), bool)

@@ -18,6 +18,7 @@ from p2p_models.pick2place.policy import (
     parabola_peak,
     rank_placements,
     refined_pixel,
+    score_maps,
 )
 from p2p_models.scene.views import insertion_directions, view_pose
 
@@ -106,6 +107,29 @@ def test_scoring_views_in_chunks_ranks_as_all_at_once():
                               refine_peak=False, chunk=1)
     assert [(p.view, p.grasp, p.uv, p.score) for p in whole] == \
         [(p.view, p.grasp, p.uv, p.score) for p in chunked]
+
+
+def test_precomputed_maps_rank_as_scoring_them_inside():
+    """A decision that ranks several pixel sets scores the views once (``score_maps``): the
+    same placements, scores and order, per pixel set and for distinct places; a model's
+    grids are not in them, so the sub-pixel refinement refuses them."""
+    tsdf, grasps, cam, views, depths = _episode()
+    model = PeakModel()
+    kernels = model.object(grasp_tsdfs(tsdf, grasps, cam[:3, :3]))
+    maps = score_maps(model, depths, kernels, chunk=1)
+    assert maps.shape == (len(depths), len(grasps), *depths.shape[1:])
+    rng = np.random.default_rng(0)
+    for pixels, distinct in ((None, False), (rng.random(depths.shape) < 0.5, False),
+                             (rng.random(depths.shape) < 0.5, True)):
+        kw = dict(top=4, refine_peak=False, pixels=pixels, one_grasp_per_pixel=distinct)
+        inside = rank_placements(model, depths, views, INTR, grasps, tsdf, cam, **kw)
+        given = rank_placements(model, depths, views, INTR, grasps, tsdf, cam, maps=maps,
+                                **kw)
+        assert [(p.view, p.grasp, p.uv, p.score) for p in inside] == \
+            [(p.view, p.grasp, p.uv, p.score) for p in given]
+        assert np.allclose([p.T_place for p in inside], [p.T_place for p in given])
+    with pytest.raises(ValueError, match="without refine_peak"):
+        rank_placements(model, depths, views, INTR, grasps, tsdf, cam, maps=maps)
 
 
 class QuadraticGridModel(AffordanceModel):
