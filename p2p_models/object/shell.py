@@ -141,8 +141,9 @@ def clip_below(shell: Shell, floor_z: float) -> Shell:
     """``shell`` with each pixel's exit depth cut where its ray passes below the world plane
     z = ``floor_z`` (m), never in front of its entry: an object lying on a support does not
     reach under it, whatever a predictor says of its unseen back (the learned shell's
-    lowest point lay a median 8 mm under the true object's on the first 29 shelf test
-    scenes, down to 48 mm; the true shell's within 0.1 mm)."""
+    lowest point lay a median 9 mm under the true object's on the first 30 shelf test
+    scenes, in 24 of them, down to 48 mm; the true shell's at it:
+    ``scripts/shell_bottom.py``)."""
     R, C = shell.T_world_cam[:3, :3], shell.T_world_cam[:3, 3]
     u, v = pixel_grid(shell.intrinsics)
     intr = shell.intrinsics
