@@ -13,14 +13,11 @@ task's object volume. With ``--shell CKPT`` it also reports the learned shell's 
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
 
 import numpy as np
+from shelf_views import scene_arguments, seen_objects
 from tqdm import tqdm
 
-from p2p_data.seeding import episode_seed
-from p2p_data.sim.object_view import object_view
-from p2p_data.sim.world import SimConfig, SimEnv
 from p2p_data.tasks import get_task
 from p2p_models.object.predictors import shell_factory
 from p2p_models.object.shell import reconstruct
@@ -36,33 +33,22 @@ def _extent(predictor, view) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--split", default="test", choices=("train", "test"))
-    ap.add_argument("--episodes", type=int, default=40)
-    ap.add_argument("--seed", type=int, default=0, help="base seed")
+    scene_arguments(ap, 40)
     ap.add_argument("--shell", default=None, help="a learned shell checkpoint (train-shell)")
     args = ap.parse_args()
-    task = get_task("shelf")
-    cfg = task.config("full", task.capture(), SimConfig())
-    res, voxel = task.object_volume
+    res, voxel = get_task("shelf").object_volume
     tsdf = TSDFConfig(resolution=res, voxel_size=voxel)
     span = tsdf.resolution * tsdf.voxel_size - 2 * tsdf.truncation
-    fixed_cfg = replace(cfg.object_view, fill=None)
-    lib = task.library(cfg)
     learned = shell_factory("learned", args.shell) if args.shell else None
     rows = []
-    for i in tqdm(range(args.episodes), desc=f"shelf {args.split}", unit="scene"):
-        with SimEnv(cfg.sim) as env:
-            scene = task.build_scene(env, cfg, episode_seed(args.seed, "shelf", args.split, i),
-                                     lib)
-            centre = env.pose(scene.target)[:3, 3]
-            mesh = scene.target_object.mesh.copy().apply_transform(env.pose(scene.target))
-            fixed = object_view(env, scene.target, centre, fixed_cfg)
-            framed = object_view(env, scene.target, centre, cfg.object_view)
-        d = float(np.linalg.norm(framed.camera.T_world_cam[:3, 3] - centre))
+    for seen in tqdm(seen_objects(args, unframed=True), total=args.episodes,
+                     desc=f"shelf {args.split}", unit="scene"):
+        framed, fixed, mesh = seen.view, seen.unframed, seen.mesh_world
+        d = float(np.linalg.norm(framed.camera.T_world_cam[:3, 3] - seen.centre))
         oracle = _extent(shell_factory("oracle")(mesh, framed.camera.T_world_cam), framed)
         ext = _extent(learned(mesh, framed.camera.T_world_cam), framed) if learned else np.nan
         rows.append((fixed.mask.mean(), framed.mask.mean(), d, oracle, ext))
-        tqdm.write(f"{i} {scene.target_object.key}: share {100 * rows[-1][0]:.1f}% fixed, "
+        tqdm.write(f"{seen.episode} {seen.key}: share {100 * rows[-1][0]:.1f}% fixed, "
                    f"{100 * rows[-1][1]:.1f}% framed at {d:.3f} m; shell extent oracle "
                    f"{oracle:.3f} m, learned {ext:.3f} m")
     r = np.array(rows)

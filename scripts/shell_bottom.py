@@ -15,10 +15,8 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from shelf_views import scene_arguments, seen_objects
 
-from p2p_data.seeding import episode_seed
-from p2p_data.sim.object_view import object_view
-from p2p_data.sim.world import SimConfig, SimEnv
 from p2p_data.tasks import get_task
 from p2p_models.object.predictors import shell_factory
 from p2p_models.object.shell import clip_below, reconstruct
@@ -27,34 +25,25 @@ from p2p_models.pick2place.candidates import SUPPORT_CLIP
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--split", default="test", choices=("train", "test"))
-    ap.add_argument("--episodes", type=int, default=30)
-    ap.add_argument("--seed", type=int, default=0, help="base seed")
+    scene_arguments(ap, 30)
     ap.add_argument("--shell", required=True, help="a learned shell checkpoint (train-shell)")
     ap.add_argument("--cut", action="store_true", help="cut the shells at the support")
     args = ap.parse_args()
-    task = get_task("shelf")
-    cfg = task.config("full", task.capture(), SimConfig())
-    lib = task.library(cfg)
+    support_z = get_task("shelf").support_z
     learned = shell_factory("learned", args.shell)
     gaps = []
-    for i in range(args.episodes):
-        with SimEnv(cfg.sim) as env:
-            scene = task.build_scene(env, cfg, episode_seed(args.seed, "shelf", args.split, i),
-                                     lib)
-            mesh = scene.target_object.mesh.copy().apply_transform(env.pose(scene.target))
-            view = object_view(env, scene.target, env.pose(scene.target)[:3, 3],
-                               cfg.object_view)
+    for seen in seen_objects(args):
+        view, mesh = seen.view, seen.mesh_world
         row = []
         for make in (shell_factory("oracle"), learned):
             shell = reconstruct(make(mesh, view.camera.T_world_cam), view.depth, view.mask,
                                 view.camera.intrinsics, view.camera.T_world_cam)
             if args.cut:
-                shell = clip_below(shell, task.support_z - SUPPORT_CLIP)
+                shell = clip_below(shell, support_z - SUPPORT_CLIP)
             lowest = min(p[:, 2].min() for p in shell.points("world"))
             row.append(1000 * (lowest - mesh.vertices[:, 2].min()))
         gaps.append(row)
-        print(f"{args.split} {i} {scene.target_object.key}: lowest shell point less the "
+        print(f"{args.split} {seen.episode} {seen.key}: lowest shell point less the "
               f"true lowest, oracle {row[0]:.1f} mm, learned {row[1]:.1f} mm", flush=True)
     g = np.array(gaps)
     for col, name in enumerate(("oracle", "learned")):
