@@ -119,6 +119,10 @@ class Task(ABC):
     across ``a_insert``, where touching anything fails (the shelf): its modelled object is
     its inside voxels' centres, the surface up to a voxel beyond; 0 where the placement
     must fit snugly (block insertion's slot)."""
+    learned_shell_margin: float = 0.0
+    """Gap (m) added to :attr:`side_margin` where the agent's modelled object is a learned
+    shell: the side its object view does not see is a guess, thinner or thicker than the
+    object, by more than the true shell's voxel."""
     object_volume: tuple[int, float] = (32, 0.008)
     """An agent's object volume: voxels a side and the voxel edge (m), as fine as the task's
     clearances ask (block insertion's 3 mm slot: 4 mm voxels) and as wide as its largest

@@ -64,6 +64,12 @@ class ShelfPlacing(Task):
     side_margin = 0.008
     """One voxel: the modelled object's inside-voxel centres, grown by it, reach about its
     true surface."""
+    learned_shell_margin = 0.008
+    """A second voxel on the learned shell, whose unseen side the true object passes by a
+    median 3.0 mm and a 90th percentile of 13.5 mm on the first 30 test scenes (the true
+    shell's: -0.2 / 3.4 mm; docs/object-model.md). Round 10's checkpoint on the learned
+    shell, fully accessible, 100 test episodes: 45 -> 53 (9 gained, 1 lost; collision 34 ->
+    29), 2026-12-24."""
     object_volume = (48, 0.008)
     """48 voxels of 8 mm: 34 cm inside the truncation band, against the largest test
     object's 25 cm (27 cm as its oracle shell's extent, seen from the side), and a 38 cm

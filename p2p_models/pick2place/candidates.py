@@ -359,7 +359,15 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     return Candidates(shell, tsdf, grasps, volumes, scene, intr, dirs, views, depths,
                       target, distance, cfg.press, floor, get_task(inp.task).seat_gap,
                       cfg.places_on_floor, cfg.distinct_places,
-                      get_task(inp.task).side_margin, cfg.placed_support)
+                      side_margin(inp.task, cfg.shell), cfg.placed_support)
+
+
+def side_margin(task: str, shell: str) -> float:
+    """The gap (m) placements of ``task`` should leave beside the object on a ``shell``
+    predictor's model: the task's :attr:`p2p_data.tasks.base.Task.side_margin`, plus its
+    :attr:`p2p_data.tasks.base.Task.learned_shell_margin` on a learned shell."""
+    spec = get_task(task)
+    return spec.side_margin + (spec.learned_shell_margin if shell == "learned" else 0.0)
 
 
 def view_target(inp: AgentInput, shell: Shell, cfg: CandidateConfig) -> np.ndarray:

@@ -4,6 +4,7 @@ datasets whose provenance they record, and rounds that retrain on them."""
 import csv
 import json
 from dataclasses import replace
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -50,16 +51,18 @@ from p2p_data.geometry import transform_points
 from p2p_data.seeding import episode_seed
 from p2p_data.sim.world import SimEnv
 from p2p_data.store.episodes import committed_episodes, open_store, read_arrays
-from p2p_data.tasks import build_scene
+from p2p_data.tasks import build_scene, get_task
 from p2p_data.tasks.agent_input import from_scene
 from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
-from p2p_models.pick2place.candidates import CandidateConfig, make_candidates
+from p2p_models.pick2place.candidates import CandidateConfig, make_candidates, side_margin
 from p2p_models.pick2place.labels import CLEARANCE
 from p2p_models.pick2place.policy import rank_placements
 from p2p_models.pick2place.seating import seat
 from p2p_models.plateau import PlateauConfig
 
 SEED = episode_seed(round_seed(0, 0), "shelf", "train", 0)
+COMMITTED_SHELL = (Path(__file__).resolve().parents[3] / "results" / "cpu" / "checkpoints" /
+                   "shell_unet-fill70.pt")
 
 
 @pytest.fixture(scope="module")
@@ -93,6 +96,20 @@ def test_candidates_without_picks_are_the_same_views_and_object(shelf_candidates
     assert len(c.grasps) > 0 and bare.grasps == [] and bare.grasp_volumes.shape[0] == 0
     assert np.array_equal(bare.depths, c.depths) and np.array_equal(bare.views, c.views)
     assert np.array_equal(bare.tsdf.values, c.tsdf.values)
+
+
+def test_a_learned_shell_asks_the_shelf_s_wider_side_margin(shelf_candidates):
+    inp, c, _, _ = shelf_candidates  # the true shell: one voxel beside the object
+    learned = replace(CandidateConfig.for_task("shelf"), shell="learned",
+                      shell_checkpoint=str(COMMITTED_SHELL))
+    on_learned = make_candidates(inp, learned, np.random.default_rng(0), with_picks=False)
+    spec = get_task("shelf")
+    assert c.side_margin == spec.side_margin == pytest.approx(0.008)
+    assert on_learned.side_margin == pytest.approx(0.016)
+    assert not np.array_equal(on_learned.tsdf.values, c.tsdf.values)  # another model
+    # block insertion's slot asks no gap on either shell
+    assert side_margin("block-insertion", "learned") == side_margin("block-insertion",
+                                                                    "oracle") == 0.0
 
 
 def test_exploration_puts_the_modelled_object_in_the_target_region(shelf_candidates):
