@@ -170,10 +170,13 @@ def _grasps(args: argparse.Namespace) -> None:
 def _add_train_shell(sub: argparse._SubParsersAction) -> None:
     sd, td_ = ShellDataConfig(), ShellTrainConfig()
     ts = sub.add_parser("train-shell", help="train the learned shell predictor (UNet)",
-                        description="Ray-cast exact shells of synthetic training shapes from "
-                                    "random views, fit the UNet, save the checkpoint with its "
-                                    "configs and loss curve.",
+                        description="Ray-cast exact shells of training shapes (synthetic, or "
+                                    "--set's training split) from random views, fit the UNet, "
+                                    "save the checkpoint with its configs and loss curve.",
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    ts.add_argument("--set", dest="set_name", choices=("synthetic", "ycb-like"),
+                    default=sd.set_name, help="object set whose training split the shapes "
+                    "come from (ycb-like: household-like shapes, none of them a test item)")
     ts.add_argument("--objects", type=int, default=sd.objects, help="training objects")
     ts.add_argument("--views", type=int, default=sd.views, help="views per object")
     ts.add_argument("--orientation", choices=ORIENTATIONS, default=sd.orientation,
@@ -194,12 +197,13 @@ def _add_train_shell(sub: argparse._SubParsersAction) -> None:
 
 
 def _train_shell(args: argparse.Namespace) -> None:
-    data = for_framing(ShellDataConfig(objects=args.objects, views=args.views,
-                                       seed=args.seed, orientation=args.orientation), args.fill)
+    data = for_framing(ShellDataConfig(set_name=args.set_name, objects=args.objects,
+                                       views=args.views, seed=args.seed,
+                                       orientation=args.orientation), args.fill)
     cfg = ShellTrainConfig(steps=args.steps, batch=args.batch, seed=args.seed, data=data,
                            net=ShellNetConfig(width=args.width))
     s = run_train_shell(cfg, args.out)
-    print(f"trained on {s['samples']} shells of {s['objects']} synthetic objects in "
+    print(f"trained on {s['samples']} shells of {s['objects']} {args.set_name} objects in "
           f"{s['seconds']:.0f} s; loss {1000 * s['loss_first_m']:.2f} -> "
           f"{1000 * s['loss_last_m']:.2f} mm (mean thickness error, first and last 5% of "
           f"steps); checkpoint {s['out']}")

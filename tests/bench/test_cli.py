@@ -6,8 +6,10 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
 
 from p2p_bench.cli.main import main as bench_main
+from p2p_data.assets.object_sets import split_of
 from p2p_data.cli.gen import build_parser, config_from_args
 from p2p_data.cli.gen import main as gen_main
 
@@ -130,6 +132,19 @@ def test_bench_shell_train_then_eval_smoke(capsys, tmp_path):
     rows = {line.split()[0] for line in capsys.readouterr().out.splitlines()[2:]}
     assert rows == {"unet", "entry", "mean-thickness"}
     assert bench_main(["eval-shell", "--checkpoint", str(tmp_path / "none.pt")]) == 2
+
+
+def test_bench_shell_trains_on_the_named_set_s_training_items_only(capsys, tmp_path):
+    ckpt = tmp_path / "shell.pt"
+    assert bench_main(["train-shell", "--set", "ycb-like", "--objects", "3", "--views", "1",
+                       "--steps", "2", "--batch", "2", "--out", str(ckpt)]) == 0
+    assert "trained on 3 shells of 3 ycb-like objects" in capsys.readouterr().out
+    saved = torch.load(ckpt, weights_only=False)
+    assert saved["config"]["data"]["set_name"] == "ycb-like"
+    names = saved["train_objects"]
+    assert len(names) == 3 and all(split_of("ycb-like", n) == "train" for n in names)
+    with pytest.raises(SystemExit):  # not a procedural set
+        bench_main(["train-shell", "--set", "ycb", "--out", str(ckpt)])
 
 
 def test_bench_grasps_smoke(capsys):
