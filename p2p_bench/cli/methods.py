@@ -92,9 +92,10 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--method", choices=METHODS, default=d.method,
                     help="pick2place: on the learned shell (--shell-checkpoint); "
                          "pick2place-oracle-shell: the same checkpoint on the true shell; "
-                         "oracle: the task's demonstrator; oracle-choice: ground truth "
-                         "picks among Pick2Place's own candidates (neither takes a "
-                         "checkpoint)")
+                         "pick2place-other-shell: on the learned shell of a UNet it was not "
+                         "trained on (an ablation); oracle: the task's demonstrator; "
+                         "oracle-choice: ground truth picks among Pick2Place's own "
+                         "candidates (neither takes a checkpoint)")
     ev.add_argument("--task", choices=TASK_NAMES, default=d.task)
     ev.add_argument("--setting", default=d.setting,
                     help="block: id|ood (suction), id-parallel-jaw|ood-parallel-jaw; shelf: "

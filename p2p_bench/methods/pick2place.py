@@ -531,6 +531,9 @@ class Pick2Place(Method):
     learns_online = True
     continues = True
     shell = "learned"
+    shell_of_training = True
+    """Whether the learned shell must be the UNet's the checkpoint was trained on (a
+    one-line error otherwise); :class:`Pick2PlaceOtherShell` lifts it, an ablation."""
 
     def defaults(self) -> dict[str, Any]:
         d = AffordanceTrainConfig()
@@ -561,8 +564,8 @@ class Pick2Place(Method):
         model, ckpt = load_placer(need_checkpoint(self.name, checkpoint))
         self.check_shell_checkpoint(shell_checkpoint)
         trained_on = ckpt["training"].get("shell_sha256", "")
-        if self.shell == "learned" and trained_on and file_sha256(str(shell_checkpoint)) \
-                != trained_on:
+        if self.shell == "learned" and self.shell_of_training and trained_on \
+                and file_sha256(str(shell_checkpoint)) != trained_on:
             raise UserError(f"{checkpoint} was trained on the learned shell of another UNet "
                             f"than --shell-checkpoint {shell_checkpoint}; give the one it "
                             f"was trained on (SHA-256 {trained_on[:12]}..., then at "
@@ -593,6 +596,17 @@ class Pick2Place(Method):
                 f"({m['failed_demos']} failed demos, {m['unlabelled']} without a label); "
                 f"{loss}{extra}; {m['seconds']:.0f} s on {m['processes']} process(es); "
                 f"checkpoint {out}")
+
+
+class Pick2PlaceOtherShell(Pick2Place):
+    """The ablation of the shell predictor: the same checkpoints decided on the learned
+    shell of another UNet than the one they were trained on (``--shell-checkpoint``; the
+    rows record its SHA-256 and the checkpoint its own), as ``pick2place-oracle-shell``
+    decides them on the true shell."""
+
+    name = "pick2place-other-shell"
+    shell_of_training = False
+    checkpoint_of = "pick2place"
 
 
 class Pick2PlaceOracleShell(Pick2Place):

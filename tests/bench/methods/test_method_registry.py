@@ -17,8 +17,8 @@ from p2p_data.tasks import Task, get_task
 
 
 def test_the_registry_holds_the_paper_s_methods_and_the_oracles():
-    assert list(METHODS) == ["pick2place", "pick2place-oracle-shell", "gt-state",
-                             "transporter", "oracle", "oracle-choice"]
+    assert list(METHODS) == ["pick2place", "pick2place-oracle-shell", "pick2place-other-shell",
+                             "gt-state", "transporter", "oracle", "oracle-choice"]
     assert EVAL_METHODS == tuple(METHODS)
     assert TRAIN_METHODS == ("pick2place", "gt-state", "transporter")
     assert all(m.name == name for name, m in METHODS.items())
@@ -109,6 +109,13 @@ def test_shelf_cells_train_on_every_round_s_store_and_pick2place_on_the_learned_
         (cpu.shelf_rounds, cpu.shelf_episodes, cpu.shelf_attempts, cpu.epsilon,
          str(tmp_path / "shell.pt"))
     assert t.plateau.max_steps == cpu.shelf_round_steps
+
+
+def test_the_other_shell_ablation_decides_pick2place_s_checkpoints_on_any_unet():
+    m = get_method("pick2place-other-shell")
+    assert (m.checkpoint_of, m.shell, m.shell_of_training) == ("pick2place", "learned", False)
+    assert get_method("pick2place").shell_of_training
+    assert "pick2place-other-shell" not in TRAIN_METHODS
 
 
 def test_the_oracle_shell_ablation_evaluates_pick2place_s_checkpoints_and_trains_none():

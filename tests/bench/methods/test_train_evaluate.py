@@ -160,6 +160,18 @@ def test_a_checkpoint_trained_on_the_learned_shell_is_decided_on_that_shell_only
     saved = json.loads((tmp_path / "r.json").read_text())  # the rows name the bytes used
     assert saved["shell_sha256"] == training["shell_sha256"]
     assert saved["checkpoint_sha256"] == hashlib.sha256(ckpt.read_bytes()).hexdigest()
+    # the shell-predictor ablation decides the same checkpoint on another UNet's shell
+    other = tmp_path / "other_unet.pt"
+    assert bench_main(["train-shell", "--objects", "2", "--views", "1", "--steps", "2",
+                       "--seed", "1", "--out", str(other)]) == 0
+    calls.clear()
+    assert bench_main([*args, "--method", "pick2place-other-shell", "--out",
+                       str(tmp_path / "o.csv"), "--shell-checkpoint", str(other)]) == 0
+    assert calls == [1]  # the episode's candidates on the other UNet's shell
+    saved = json.loads((tmp_path / "o.json").read_text())
+    assert saved["shell_sha256"] == hashlib.sha256(other.read_bytes()).hexdigest() != \
+        training["shell_sha256"]
+    assert saved["eval"]["method"] == "pick2place-other-shell"
     # a method without a shell refuses one, before anything is trained
     assert bench_main(["train", "--method", "transporter", "--task", "block-insertion",
                        "--data", str(demos), "--shell-checkpoint", str(shell), "--out",
