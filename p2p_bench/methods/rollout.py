@@ -74,6 +74,7 @@ from p2p_models.pick2place.policy import (
     score_maps,
 )
 from p2p_models.pick2place.refinement import model_view_scores, refine, top_views
+from p2p_models.pick2place.seat_search import seat_search
 from p2p_models.pick2place.seating import rests_low, seat, side_clear
 
 POLICY_STREAM = 0x706F6C31
@@ -448,11 +449,14 @@ def _first_seated(ranked: list[Placement], c: Candidates, ok: Callable[[Placemen
 
 
 def _choice(p: Placement | None, c: Candidates, explored: bool = False) -> Choice:
-    """The attempt of a chosen placement, seated by its contact along ``a_insert``
+    """The attempt of a chosen placement, seated by its contact along ``a_insert``: where the
+    candidates have a finer scene, at the roll and offset where it slides deepest on it
+    (:func:`p2p_models.pick2place.seat_search.seat_search`), else where it is
     (:func:`p2p_models.pick2place.seating.seat`)."""
     if p is None:
         return Choice(None, explored, None, c)
-    p = seat(p, c, CLEARANCE, c.press)
+    searched = seat_search(p, c, CLEARANCE, c.press)
+    p = seat(p, c, CLEARANCE, c.press) if searched is p else searched
     return Choice(Attempt(p.T_pick, p.a_insert, p.T_place), explored, p, c)
 
 

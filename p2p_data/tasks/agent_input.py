@@ -19,7 +19,7 @@ instruction).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -30,7 +30,7 @@ from p2p_data.camera import Camera, Intrinsics
 from p2p_data.config import from_dict
 from p2p_data.geometry import OrientedBox, pose_to_matrix
 from p2p_data.sim.attempt import Attempt
-from p2p_data.sim.captures import CaptureSet
+from p2p_data.sim.captures import CaptureSet, capture
 from p2p_data.store.episodes import Store, committed_episodes, read_arrays
 from p2p_data.store.schema import BODY_KINDS, decode_depth
 from p2p_data.tasks import Scene, get_task, observe
@@ -85,6 +85,10 @@ class AgentInput:
     support_box: OrientedBox | None = None
     """The solid the object stands on, where the task knows its extent
     (:attr:`p2p_data.tasks.base.Task.support_box`); None: a plane at ``support_z``."""
+    seat_captures: CaptureSet | None = None
+    """The captures again at :attr:`p2p_data.tasks.base.Task.seat_capture_scale` times their
+    resolution, from the same poses, for seating a chosen placement; None where the task
+    asks none, and for a stored episode (datasets keep the captures only)."""
 
 
 def from_scene(scene: Scene, task: str) -> AgentInput:
@@ -104,7 +108,18 @@ def from_scene(scene: Scene, task: str) -> AgentInput:
     return AgentInput(task, scene.seed, obs.captures, ov.depth, ov.mask, ov.camera,
                       spec.support_z, spec.view_target(target), truth,
                       scene.config.end_effector, spec.instruction_region(target),
-                      spec.support_box)
+                      spec.support_box, seat_captures(scene, spec.seat_capture_scale))
+
+
+def seat_captures(scene: Scene, scale: int) -> CaptureSet | None:
+    """The scene's captures (its initial state) at ``scale`` times their resolution, from
+    the same poses; None for ``scale`` 0."""
+    if scale <= 0:
+        return None
+    cfg = scene.config.capture
+    scene.env.client.restoreState(scene.saved)
+    return capture(scene.env, scene.capture_centre,
+                   replace(cfg, width=cfg.width * scale, height=cfg.height * scale))
 
 
 def _stored_captures(store: Store, a: dict[str, np.ndarray]) -> CaptureSet:

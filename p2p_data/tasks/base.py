@@ -111,6 +111,12 @@ class Task(ABC):
     ``a_insert``, where any contact on the way fails (the shelf): the object's surface lies
     up to half a voxel beyond the inside voxels its seating is checked with, and the scene's
     reconstruction errs by millimetres."""
+    seat_capture_scale: int = 0
+    """Where an agent seats its chosen placement on a finer reconstruction (block
+    insertion's 3 mm-clearance slot, which the captures' 7.7 mm pixels at 0.8 m do not
+    resolve): the captures again at this many times their resolution, from the same poses
+    (:attr:`p2p_data.tasks.agent_input.AgentInput.seat_captures`, live scenes only; block
+    insertion: 4, so 640 x 480 and 1.9 mm pixels); 0: none."""
     shell_on_support: bool = False
     """The object to place lies on the support (``support_z``) when seen: an agent cuts its
     modelled shell at that plane (:func:`p2p_models.object.shell.clip_below`)."""

@@ -326,6 +326,7 @@ class BlockInsertion(Task):
     views_on_content = True
     top_down = TopDownBounds((0.25, 0.75), (-0.5, 0.5), (0.0, 0.3), 0.003125)
     press = 0.03
+    seat_capture_scale = 4
     object_volume = (48, 0.004)
     target_label = "fixture"
     support_z = 0.0

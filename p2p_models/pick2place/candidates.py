@@ -44,9 +44,11 @@ from functools import cached_property
 import numpy as np
 import torch
 
-from p2p_data.camera import Intrinsics
+from p2p_data.camera import Intrinsics, depth_to_world_points
 from p2p_data.config import require
 from p2p_data.errors import UserError
+from p2p_data.geometry import invert_transform
+from p2p_data.sim.captures import CaptureSet
 from p2p_data.tasks import get_task
 from p2p_data.tasks.agent_input import AgentInput
 from p2p_models.object.grasps import Grasp, GraspConfig, sample_grasps
@@ -55,8 +57,9 @@ from p2p_models.object.shell import Shell, ShellPredictor, clip_below, reconstru
 from p2p_models.object.suction_grasps import SuctionGraspConfig, sample_suction_grasps
 from p2p_models.object.tsdf import ObjectTSDF, TSDFConfig, shell_tsdf
 from p2p_models.pick2place.policy import grasp_tsdfs
+from p2p_models.pick2place.seat_search import SeatSearchConfig, grid_points
 from p2p_models.pick2place.standing import centred_hull, placement_margin, stands
-from p2p_models.scene.representation import SceneRepresentation, TSDFScene
+from p2p_models.scene.representation import SceneRepresentation, TSDFScene, TSDFSceneConfig
 from p2p_models.scene.views import content_centre, hide_below, insertion_directions, view_pose
 
 DEFAULT_GRASPS = GraspConfig(rotations=36, k=72, min_angle_deg=8.0)
@@ -64,6 +67,9 @@ DEFAULT_GRASPS = GraspConfig(rotations=36, k=72, min_angle_deg=8.0)
 
 PATCH_DISTANCE = 1.5
 """Metres back along ``-d`` of the narrow seating view (rays within 3 degrees of ``d``)."""
+SEAT_BLOCKS = 400000
+"""Voxel blocks the fine seating scene may allocate (:attr:`Candidates.seat_scene`)."""
+
 PATCH_SIZE = 0.24
 """Width (m) the seating view covers at the placement (the largest object is 0.2 m)."""
 PATCH_PIXELS = 96
@@ -165,6 +171,10 @@ class CandidateConfig:
     """The shell is cut ``SUPPORT_CLIP`` m under the support's plane
     (:attr:`p2p_data.tasks.base.Task.shell_on_support`,
     :func:`p2p_models.object.shell.clip_below`)."""
+    seat_search: SeatSearchConfig | None = None
+    """Where the task captures finer for seating (:attr:`p2p_data.tasks.base.Task.
+    seat_capture_scale`), how the chosen placement is seated on that finer scene
+    (:mod:`p2p_models.pick2place.seat_search`); None: it is seated on the views' scene."""
     placed_support: float | None = None
     """Parallel jaw: only grasps whose placement of the modelled object stands this many m
     inside its base along at least one of the coarse directions are chosen
@@ -203,7 +213,8 @@ class CandidateConfig:
                            places_on_floor=spec.places_on_floor,
                            distinct_places=spec.distinct_places,
                            shell_on_support=spec.shell_on_support,
-                           placed_support=spec.placed_support),
+                           placed_support=spec.placed_support,
+                           seat_search=SeatSearchConfig() if spec.seat_capture_scale else None),
                        **changes)
 
     def distance(self, intr: Intrinsics) -> float:
@@ -254,12 +265,43 @@ class Candidates:
     """Where placing must leave the object standing, how far (m) inside its base a chosen
     placement should put the modelled object's centre of mass
     (:attr:`CandidateConfig.placed_support`, :meth:`placed_margin`); None: not asked."""
+    seat_captures: CaptureSet | None = None
+    """The episode's finer captures (:attr:`p2p_data.tasks.agent_input.AgentInput.
+    seat_captures`), where :attr:`seat_search` asks for them."""
+    seat_search: SeatSearchConfig | None = None
+    """How a chosen placement is seated on :attr:`seat_scene`
+    (:mod:`p2p_models.pick2place.seat_search`); None: on :attr:`scene`."""
+    support_z: float | None = None
+    """World height (m) of the surface the object lay on when seen
+    (:attr:`p2p_data.tasks.agent_input.AgentInput.support_z`)."""
+
+    def seat_scene(self, centre: np.ndarray) -> TSDFScene | None:
+        """The finer captures' surface within :attr:`SeatSearchConfig.crop` m of ``centre``
+        (3,) (m, world) fused at :attr:`seat_search`'s voxel size (about 1 s on block
+        insertion; all of it, 3 s); None without them."""
+        if self.seat_search is None or self.seat_captures is None:
+            return None
+        scene = TSDFScene(TSDFSceneConfig(voxel_size=self.seat_search.voxel_size,
+                                          block_count=SEAT_BLOCKS))
+        scene.fit(within(self.seat_captures, centre, self.seat_search.crop))
+        return scene
 
     @cached_property
-    def hull(self) -> np.ndarray:
-        """(M, 3) the modelled object's convex hull vertices, world axes at the pick, less
-        their centre of mass (:func:`p2p_models.pick2place.standing.centred_hull`, m)."""
-        return centred_hull(np.concatenate(self.shell.points("world")))
+    def seat_points(self) -> np.ndarray:
+        """(N, 3) the object as its view saw it, swept down to the support it lies on (the
+        shell's front, each point copied every :attr:`SeatSearchConfig.point_grid` m down
+        to :attr:`support_z`: not the shell's back, which a learned shell guesses, 4-6 mm
+        off on the L-block along the view's oblique rays, enough to seat it beside its
+        slot), in the volume frame O (m), one a ``point_grid`` cell; without a support,
+        the shell's front and back."""
+        cell = self.seat_search.point_grid if self.seat_search else 0.001
+        front, back = self.shell.points("world")
+        if self.support_z is None:
+            pts = np.concatenate([front, back])
+        else:
+            pts = swept_down(front, self.support_z, cell)
+        T_O_world = invert_transform(self.T_world_C @ self.tsdf.T_cam_O)
+        return grid_points(pts @ T_O_world[:3, :3].T + T_O_world[:3, 3], cell)
 
     def placed_margin(self, T_pick: np.ndarray, T_place: np.ndarray) -> float:
         """How far (m) inside its base the modelled object stands when picked at ``T_pick``
@@ -359,7 +401,32 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
     return Candidates(shell, tsdf, grasps, volumes, scene, intr, dirs, views, depths,
                       target, distance, cfg.press, floor, get_task(inp.task).seat_gap,
                       cfg.places_on_floor, cfg.distinct_places,
-                      side_margin(inp.task, cfg.shell), cfg.placed_support)
+                      side_margin(inp.task, cfg.shell), cfg.placed_support,
+                      inp.seat_captures if cfg.seat_search else None, cfg.seat_search,
+                      inp.support_z)
+
+
+def within(cap: CaptureSet, centre: np.ndarray, radius: float) -> CaptureSet:
+    """``cap`` with every depth pixel whose surface point lies more than ``radius`` m from
+    ``centre`` (3,) (m, world) set to 0 (nothing seen there)."""
+    depth = cap.depth.copy()
+    for view, T in zip(depth, cap.T_world_cam, strict=True):
+        points, uv = depth_to_world_points(view, cap.intrinsics, T)
+        far = np.linalg.norm(points - centre, axis=1) > radius
+        u, v = np.rint(uv[far]).astype(int).T
+        view[v, u] = 0.0
+    return replace(cap, depth=depth)
+
+
+def swept_down(points: np.ndarray, floor_z: float, step: float) -> np.ndarray:
+    """(M, 3) ``points`` (N, 3, world) and their copies every ``step`` m straight down to
+    world height ``floor_z`` (m; a point below it is kept as it is)."""
+    levels = np.arange(0.0, max(float(points[:, 2].max() - floor_z), 0.0) + step, step)
+    z = points[:, 2:3] - levels[None]
+    keep = (z >= floor_z - 1e-9) | (levels[None] == 0)
+    out = np.broadcast_to(points[:, None], (len(points), len(levels), 3)).copy()
+    out[..., 2] = np.maximum(z, np.minimum(floor_z, points[:, 2:3]))
+    return out[keep]
 
 
 def side_margin(task: str, shell: str) -> float:

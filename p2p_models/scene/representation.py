@@ -155,3 +155,23 @@ class TSDFScene:
         depth = np.where(np.isfinite(t) & (t >= 0.01) & (t <= self.config.depth_max + 1.0),
                          t, 0.0)
         return np.ascontiguousarray(depth, dtype=np.float32)
+
+    def render_parallel(self, T_world_cam: np.ndarray, size: float, pixels: int
+                        ) -> np.ndarray:
+        """(pixels, pixels) float32 distance (m) along parallel rays, 0 where nothing is hit:
+        an orthographic view along ``T_world_cam``'s z axis, its rays starting on the
+        camera's xy plane, ``size`` m across, row i and column j at x = (j + 0.5) *
+        size / pixels - size / 2 and y likewise (OpenCV axes: x right, y down)."""
+        import open3d.core as o3c
+
+        if self._rays is None:
+            raise RuntimeError("TSDFScene.render_parallel before fit(captures)")
+        T = np.asarray(T_world_cam, float)
+        ax = (np.arange(pixels) + 0.5) * size / pixels - size / 2
+        x, y = np.meshgrid(ax, ax, indexing="xy")
+        origins = T[:3, 3] + np.stack([x, y, np.zeros_like(x)], -1) @ T[:3, :3].T
+        d = np.broadcast_to(T[:3, 2], origins.shape)
+        rays = np.concatenate([origins, d], -1).astype(np.float32)
+        t = self._rays.cast_rays(o3c.Tensor(rays))["t_hit"].numpy()
+        depth = np.where(np.isfinite(t) & (t <= self.config.depth_max + 1.0), t, 0.0)
+        return np.ascontiguousarray(depth, dtype=np.float32)

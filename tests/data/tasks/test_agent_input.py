@@ -40,6 +40,18 @@ def test_store_and_live_scene_give_the_same_agent_input(block_store):
     assert np.allclose(stored.view_target, BLOCK_VIEW_TARGET)
     assert np.allclose(live.view_target, BLOCK_VIEW_TARGET)
     assert stored.end_effector == live.end_effector == "suction"  # block insertion's default
+    # the finer captures for seating: live only, 4 times the resolution, the same poses
+    assert stored.seat_captures is None
+    fine = live.seat_captures
+    assert fine.depth.shape == (3, 96, 128)
+    assert np.allclose(fine.T_world_cam, live.captures.T_world_cam)
+    assert fine.intrinsics.fy == 4 * live.captures.intrinsics.fy
+    # the same surface: a coarse pixel's depth is that of the middle of the 4 x 4 fine
+    # pixels under it (the mean of their central 2 x 2), to 1 mm in the median
+    middle = fine.depth.reshape(3, 24, 4, 32, 4)[:, :, 1:3, :, 1:3]
+    seen = (live.captures.depth > 0) & (middle.min(axis=(2, 4)) > 0)
+    assert seen.mean() > 0.5
+    assert np.median(np.abs(middle.mean(axis=(2, 4)) - live.captures.depth)[seen]) < 1e-3
     # the ground truth's demonstration: stored with the episode, made live from the scene
     demo_stored = stored.truth.demonstration()
     assert np.allclose(demo_stored.T_pick, demo_live.T_pick, atol=1e-6)

@@ -167,3 +167,19 @@ def test_a_tsdf_render_does_not_depend_on_what_was_rendered_before(box_scene):
     backwards = [again.render_depth(INTR, T) for T in views[::-1]][::-1]
     assert all(np.array_equal(a, b) for a, b in zip(first, backwards, strict=True))
     assert min(int((d > 0).sum()) for d in first) > 0.4 * INTR.width * INTR.height
+
+
+def test_a_parallel_render_measures_the_distance_to_a_box_top(box_scene):
+    """Parallel rays straight down from 0.3 m over the first box's top (z = 0.06) hit it
+    at 0.24 m; rays beside the box reach the floor at 0.3 m; the grid is laid out as
+    documented (column j at x = (j + 0.5) * size / pixels - size / 2)."""
+    _, caps = box_scene
+    scene = TSDFScene()
+    scene.fit(caps)
+    down = np.diag([1.0, -1.0, -1.0])  # x along world x, y along -y, z down
+    depth = scene.render_parallel(make_transform(down, (0.0, 0.0, 0.3)), 0.2, 100)
+    assert depth.shape == (100, 100)
+    assert np.median(depth[45:55, 45:55]) == pytest.approx(0.24, abs=0.003)
+    # column 80 is x = 0.062: beside the 0.1 m-wide box (x <= 0.05), over the floor
+    assert np.median(depth[45:55, 78:82]) == pytest.approx(0.3, abs=0.004)
+    assert np.median(depth[45:55, 18:22]) == pytest.approx(0.3, abs=0.004)
