@@ -303,6 +303,12 @@ class Candidates:
         T_O_world = invert_transform(self.T_world_C @ self.tsdf.T_cam_O)
         return grid_points(pts @ T_O_world[:3, :3].T + T_O_world[:3, 3], cell)
 
+    @cached_property
+    def hull(self) -> np.ndarray:
+        """(M, 3) the modelled object's convex hull vertices, world axes at the pick, less
+        their centre of mass (:func:`p2p_models.pick2place.standing.centred_hull`, m)."""
+        return centred_hull(np.concatenate(self.shell.points("world")))
+
     def placed_margin(self, T_pick: np.ndarray, T_place: np.ndarray) -> float:
         """How far (m) inside its base the modelled object stands when picked at ``T_pick``
         and placed at ``T_place`` (4, 4, world); negative where it tips over

@@ -39,7 +39,7 @@ Cost on block insertion: 25 patches of 640 x 640 rays, 9 rolls and 169 offsets e
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -48,9 +48,21 @@ from p2p_data.geometry import invert_transform, make_transform
 from p2p_models.scene.views import view_rotation
 
 if TYPE_CHECKING:
-    from p2p_models.pick2place.candidates import Candidates
+    from p2p_models.object.tsdf import ObjectTSDF
     from p2p_models.pick2place.policy import Placement
     from p2p_models.scene.representation import TSDFScene
+
+
+class SeatCandidates(Protocol):
+    """What the search asks of an episode's candidates
+    (:class:`p2p_models.pick2place.candidates.Candidates`, which imports this module)."""
+
+    seat_search: SeatSearchConfig | None
+    seat_points: np.ndarray
+    seat_gap: float
+    tsdf: ObjectTSDF
+
+    def seat_scene(self, centre: np.ndarray) -> TSDFScene | None: ...
 
 
 @dataclass(frozen=True)
@@ -199,7 +211,7 @@ def search_stops(p: Placement, scene: TSDFScene, points_O: np.ndarray,
     return stops, frames
 
 
-def seat_search(p: Placement, c: Candidates, clearance: float, press: float = 0.0
+def seat_search(p: Placement, c: SeatCandidates, clearance: float, press: float = 0.0
                 ) -> Placement:
     """``p`` turned and moved to where it slides deepest on ``c``'s fine scene and seated
     there, its direction turned with it (module docstring); ``p`` itself where ``c`` has

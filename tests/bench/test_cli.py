@@ -212,8 +212,9 @@ def test_bench_latency_smoke(capsys):
     assert set(stages) == {"view encoder", "object encoder", "correlation",
                            "decoder (before upsampling)"}
     total = float(out.split("maps): ")[1].split()[0])
-    # the stages are parts of one scoring (each timed as its best of 3, like the total)
-    assert all(0 <= t for t in stages.values()) and stages["object encoder"] <= 2 * total
+    # times only, no bound between them: a test does not time (the 2-core CI machine once
+    # gave the object encoder 0.288 s against a 0.021 s total, both best of 3)
+    assert total > 0 and all(0 <= t for t in stages.values())
 
 
 def test_the_scenes_benchmark_shows_progress_with_a_rate(capsys):
