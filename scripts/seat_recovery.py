@@ -20,14 +20,15 @@ import argparse
 
 import numpy as np
 
-from p2p_data.geometry import invert_transform, make_transform
+from p2p_data.geometry import euler_to_matrix, invert_transform, make_transform
 from p2p_data.seeding import episode_seed
 from p2p_data.sim.world import SimConfig, SimEnv
 from p2p_data.tasks import build_scene, get_task
 from p2p_data.tasks.agent_input import from_scene
+from p2p_models.object.grasps import thinned
 from p2p_models.pick2place.candidates import CandidateConfig, make_candidates
 from p2p_models.pick2place.policy import Placement
-from p2p_models.pick2place.seat_search import grid_points, seat_search, turn
+from p2p_models.pick2place.seat_search import seat_search
 from p2p_models.scene.views import view_rotation
 
 TASK = "block-insertion"
@@ -48,9 +49,8 @@ def error(T: np.ndarray, G: np.ndarray, d: np.ndarray) -> tuple[float, float]:
 def perturbed(T_goal_O: np.ndarray, T_place: np.ndarray, T_pick: np.ndarray, d: np.ndarray,
               ox: float, oy: float, roll: float, tx: float, ty: float) -> Placement:
     R_P = view_rotation(d)
-    a = np.radians(roll)
-    Rz = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0, 0, 1.0]])
-    F = R_P @ turn(np.radians(tx), np.radians(ty))
+    Rz = euler_to_matrix((0.0, 0.0, np.radians(roll)))
+    F = R_P @ euler_to_matrix(np.radians((tx, ty, 0.0)))
     T_O = make_transform(F @ Rz @ R_P.T @ T_goal_O[:3, :3],
                          T_goal_O[:3, 3] + R_P @ np.array([ox, oy, -30.0]) / 1000)
     return Placement(0.0, 0, 0, (0, 0), F[:, 2].copy(), np.eye(3), T_pick,
@@ -79,7 +79,7 @@ def main() -> None:
             front, back = c.shell.points("world")
             pts = front if args.points == "front" else np.concatenate([front, back])
             T = invert_transform(c.T_world_C @ c.tsdf.T_cam_O)
-            c.__dict__["seat_points"] = grid_points(pts @ T[:3, :3].T + T[:3, 3], 0.001)
+            c.__dict__["seat_points"] = thinned(pts @ T[:3, :3].T + T[:3, 3], 0.001)
         T_goal_O = demo.T_place @ invert_transform(demo.T_pick) @ c.T_world_C @ c.tsdf.T_cam_O
         d = np.asarray(demo.a_insert, float)
         out = []

@@ -362,7 +362,7 @@ SURFACE_STEP = 0.004
 ``closing_check="surface"``: one per cube of this edge."""
 
 
-def _thinned(points: np.ndarray, step: float) -> np.ndarray:
+def thinned(points: np.ndarray, step: float) -> np.ndarray:
     """One of ``points`` (N, 3) per occupied cube of edge ``step`` (m), in input order."""
     _, first = np.unique(np.floor(points / step).astype(np.int64), axis=0, return_index=True)
     return points[np.sort(first)]
@@ -380,7 +380,7 @@ def sample_grasps(shell: Shell, support_z: float, rng: np.random.Generator,
     hull = _Hull.of(cloud, cfg.hull_margin)
     solid = None if support is None else OrientedBox(
         support.T_world_box, support.half_extents + cfg.table_clearance)
-    surface = _thinned(cloud, SURFACE_STEP) if cfg.closing_check == "surface" else None
+    surface = thinned(cloud, SURFACE_STEP) if cfg.closing_check == "surface" else None
     centroid = cloud.mean(axis=0)
     cos_cone = np.cos(cfg.cone_scale * np.arctan(cfg.friction))
     grasps = []

@@ -51,13 +51,13 @@ from p2p_data.geometry import invert_transform
 from p2p_data.sim.captures import CaptureSet
 from p2p_data.tasks import get_task
 from p2p_data.tasks.agent_input import AgentInput
-from p2p_models.object.grasps import Grasp, GraspConfig, sample_grasps
+from p2p_models.object.grasps import Grasp, GraspConfig, sample_grasps, thinned
 from p2p_models.object.predictors import check_shell, shell_factory
 from p2p_models.object.shell import Shell, ShellPredictor, clip_below, reconstruct
 from p2p_models.object.suction_grasps import SuctionGraspConfig, sample_suction_grasps
 from p2p_models.object.tsdf import ObjectTSDF, TSDFConfig, shell_tsdf
 from p2p_models.pick2place.policy import grasp_tsdfs
-from p2p_models.pick2place.seat_search import SeatSearchConfig, grid_points
+from p2p_models.pick2place.seat_search import SeatSearchConfig
 from p2p_models.pick2place.standing import centred_hull, placement_margin, stands
 from p2p_models.scene.representation import SceneRepresentation, TSDFScene, TSDFSceneConfig
 from p2p_models.scene.views import content_centre, hide_below, insertion_directions, view_pose
@@ -301,7 +301,7 @@ class Candidates:
         else:
             pts = swept_down(front, self.support_z, cell)
         T_O_world = invert_transform(self.T_world_C @ self.tsdf.T_cam_O)
-        return grid_points(pts @ T_O_world[:3, :3].T + T_O_world[:3, 3], cell)
+        return thinned(pts @ T_O_world[:3, :3].T + T_O_world[:3, 3], cell)
 
     @cached_property
     def hull(self) -> np.ndarray:

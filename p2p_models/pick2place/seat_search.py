@@ -44,7 +44,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 from p2p_data.config import require
-from p2p_data.geometry import invert_transform, make_transform
+from p2p_data.geometry import euler_to_matrix, invert_transform, make_transform
 from p2p_models.scene.views import view_rotation
 
 if TYPE_CHECKING:
@@ -126,13 +126,6 @@ BACK = 0.3
 """Metres behind the placement's centre that the patch's rays start."""
 
 
-def grid_points(points: np.ndarray, cell: float) -> np.ndarray:
-    """(M, 3) one of ``points`` (N, 3) per ``cell``-m cube (the first in each)."""
-    keys = np.floor(points / cell).astype(np.int64)
-    _, first = np.unique(keys, axis=0, return_index=True)
-    return points[np.sort(first)]
-
-
 def leading_points(r: np.ndarray, cell: float) -> np.ndarray:
     """(M, 3) of ``r`` (N, 3), the one furthest along z in each ``cell``-m column across
     x and y: the points that meet the scene first when slid along z."""
@@ -141,14 +134,6 @@ def leading_points(r: np.ndarray, cell: float) -> np.ndarray:
     k = keys[order]
     first = np.r_[True, np.any(k[1:] != k[:-1], axis=1)]
     return r[order[first]]
-
-
-def turn(tx: float, ty: float) -> np.ndarray:
-    """(3, 3) the turn about x by ``tx`` then about y by ``ty`` (radians)."""
-    cx, sx, cy, sy = np.cos(tx), np.sin(tx), np.cos(ty), np.sin(ty)
-    Rx = np.array([[1.0, 0, 0], [0, cx, -sx], [0, sx, cx]])
-    Ry = np.array([[cy, 0, sy], [0, 1.0, 0], [-sy, 0, cy]])
-    return Ry @ Rx
 
 
 def slide_stops(depth: np.ndarray, pixel: float, r: np.ndarray, offsets: np.ndarray,
@@ -203,7 +188,7 @@ def search_stops(p: Placement, scene: TSDFScene, points_O: np.ndarray,
     centre = p.T_world_O[:3, 3]
     r = leading_points((points_O @ p.T_world_O[:3, :3].T) @ R_P, cfg.point_grid)
     pixels = round(cfg.patch / cfg.pixel)
-    frames = np.stack([R_P @ turn(tx, ty) for tx, ty in cfg.tilts()])
+    frames = np.stack([R_P @ euler_to_matrix((tx, ty, 0.0)) for tx, ty in cfg.tilts()])
     stops = np.stack([
         slide_stops(scene.render_parallel(make_transform(F, centre - BACK * F[:, 2]),
                                           cfg.patch, pixels),
@@ -232,8 +217,7 @@ def seat_search(p: Placement, c: SeatCandidates, clearance: float, press: float 
                                   round(cfg.patch / cfg.pixel))
     body = (c.tsdf.inside_points() @ p.T_world_O[:3, :3].T) @ R_P
     stop = float(slide_stops(depth, cfg.pixel, body, off, a)[0, 0])
-    ca, sa = np.cos(a[0]), np.sin(a[0])
-    Rz = np.array([[ca, -sa, 0.0], [sa, ca, 0.0], [0.0, 0.0, 1.0]])
+    Rz = euler_to_matrix((0.0, 0.0, a[0]))
     z = stop - clearance - c.seat_gap + press - BACK
     T_world_O = make_transform(F @ Rz @ R_P.T @ p.T_world_O[:3, :3],
                                centre + F @ np.array([off[0, 0], off[0, 1], z]))

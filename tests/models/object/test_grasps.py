@@ -17,6 +17,7 @@ from p2p_models.object.grasps import (
     _Hull,
     _points_in_box,
     sample_grasps,
+    thinned,
 )
 from p2p_models.object.shell import render_shell
 
@@ -332,3 +333,8 @@ def test_a_clamp_lying_flat_is_grasped_across_a_bar_only_with_the_surface_check(
     for g in got:
         assert abs(g.T_world_G[2, 1]) < 0.5  # the closing axis within 30 degrees of level
         assert surface.query(g.contacts)[0].max() < 0.004
+
+
+def test_thinned_keeps_one_point_a_cube():
+    pts = np.array([[0.0001, 0, 0], [0.0004, 0, 0], [0.0012, 0, 0], [0.0001, 0.0011, 0]])
+    assert thinned(pts, 0.001).tolist() == [pts[0].tolist(), pts[2].tolist(), pts[3].tolist()]

@@ -6,18 +6,16 @@ import numpy as np
 import pytest
 
 from p2p_data.camera import Intrinsics, depth_to_world_points
-from p2p_data.geometry import make_transform
+from p2p_data.geometry import euler_to_matrix, make_transform
 from p2p_data.sim.captures import CaptureSet
 from p2p_models.pick2place.candidates import swept_down, within
 from p2p_models.pick2place.policy import Placement
 from p2p_models.pick2place.seat_search import (
     SeatSearchConfig,
-    grid_points,
     leading_points,
     pick_seat,
     seat_search,
     slide_stops,
-    turn,
 )
 from p2p_models.scene.views import view_rotation
 
@@ -103,11 +101,6 @@ def test_a_slide_past_the_fixture_is_not_taken():
     assert pick_seat(stops[None], SeatSearchConfig(**FLAT, max_gain=0.2)) is not None
 
 
-def test_grid_points_keeps_one_point_a_cell():
-    pts = np.array([[0.0001, 0, 0], [0.0004, 0, 0], [0.0012, 0, 0], [0.0001, 0.0011, 0]])
-    assert len(grid_points(pts, 0.001)) == 3
-
-
 def test_leading_points_keep_the_front_of_each_column():
     r = np.array([[0.0002, 0, -0.01], [0.0003, 0, 0.01], [0.0015, 0, 0.0]])
     assert sorted(leading_points(r, 0.001)[:, 2].tolist()) == [0.0, 0.01]
@@ -144,7 +137,7 @@ def test_seat_search_turns_and_moves_the_placement_onto_the_slot():
     d = np.array([0.3, 0.0, -1.0]) / np.linalg.norm([0.3, 0.0, -1.0])
     R_P = view_rotation(d)
     centre = np.array([0.5, 0.1, 0.2])
-    F = R_P @ turn(np.radians(2.0), 0.0)
+    F = R_P @ euler_to_matrix((np.radians(2.0), 0.0, 0.0))
     a = np.radians(2.0)
     Rz = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1.0]])
     C0 = centre + F @ np.array([-0.003, 0.001, 0.05])
