@@ -406,14 +406,9 @@ def settles(c: Candidates, region: OrientedBox | None) -> Callable[[Placement], 
 
 def stands_placed(p: Placement, c: Candidates) -> bool:
     """Whether the placement leaves the modelled object standing
-    :attr:`Candidates.placed_support` m inside its base (:meth:`Candidates.placed_margin`)
-    and, where they ask it, tipped at least :attr:`Candidates.placed_tilt_deg` before it
-    falls (:meth:`Candidates.placed_tilt`); always where the candidates do not ask it."""
-    if c.placed_support is None:
-        return True
-    return (c.placed_margin(p.T_pick, p.T_place) >= c.placed_support
-            and (c.placed_tilt_deg is None
-                 or c.placed_tilt(p.T_pick, p.T_place) >= c.placed_tilt_deg))
+    :attr:`Candidates.placed_support` m inside its base (:meth:`Candidates.placed_margin`);
+    always where the candidates do not ask it."""
+    return c.placed_support is None or c.placed_margin(p.T_pick, p.T_place) >= c.placed_support
 
 
 def _first_seated(ranked: list[Placement], c: Candidates, ok: Callable[[Placement], bool],

@@ -156,11 +156,6 @@ class Task(ABC):
     """Where placing must leave the object standing (the shelf), an agent chooses only
     grasps whose placement of its model of the object stands this many m inside its base
     (m; None: grasps chosen without it)."""
-    placed_tilt_deg: float | None = None
-    """Where placing must leave the object standing, the least angle (degrees) an agent's
-    model of the placed object may be tipped about its base's edge before it falls, for a
-    chosen placement to count as standing (None: the margin of :attr:`placed_support`
-    alone)."""
     grasp_settings: tuple[tuple[str, float | str], ...] = ()
     """An agent's parallel-jaw grasp sampler settings that differ from its defaults, as
     ``(name, value)`` pairs of :class:`p2p_models.object.grasps.GraspConfig`: how closely

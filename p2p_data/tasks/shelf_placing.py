@@ -80,12 +80,6 @@ class ShelfPlacing(Task):
     placed_support = 0.005
     """The planner's 6 mm less 1 mm for the model. Without it, 17 of the first 45 test
     scenes gave ``oracle-choice`` no placement; with it 12 (2026-12-23)."""
-    placed_tilt_deg = 15.0
-    """Objects released a centimetre over the board rock: a placement whose model tips over
-    within 15 degrees is passed by for one that does not
-    (:func:`p2p_models.pick2place.standing.placement_tilt`; set on round 10's training
-    scenes, ``--split train --seed 1010``: 7 of the 8 ``unstable`` choices under it, 4 of
-    the 18 successes)."""
     grasp_settings = (("cone_scale", 1.0), ("hull_margin", 0.001), ("table_clearance", 0.001),
                       ("closing_check", "surface"))
     """The simulator's own tolerances, not the sampler's safer defaults: its approach fails on

@@ -58,7 +58,7 @@ from p2p_models.object.suction_grasps import SuctionGraspConfig, sample_suction_
 from p2p_models.object.tsdf import ObjectTSDF, TSDFConfig, shell_tsdf
 from p2p_models.pick2place.policy import grasp_tsdfs
 from p2p_models.pick2place.seat_search import SeatSearchConfig
-from p2p_models.pick2place.standing import centred_hull, placement_margin, placement_tilt, stands
+from p2p_models.pick2place.standing import centred_hull, placement_margin, stands
 from p2p_models.scene.representation import SceneRepresentation, TSDFScene, TSDFSceneConfig
 from p2p_models.scene.views import content_centre, hide_below, insertion_directions, view_pose
 
@@ -180,11 +180,6 @@ class CandidateConfig:
     inside its base along at least one of the coarse directions are chosen
     (:mod:`p2p_models.pick2place.standing`; :attr:`p2p_data.tasks.base.Task.placed_support`);
     None: grasps are chosen without it."""
-    placed_tilt_deg: float | None = None
-    """Where placements must stand, the least angle (degrees) the modelled object may be
-    tipped about its base's edge before it falls, for a chosen placement to count as
-    standing (:func:`p2p_models.pick2place.standing.placement_tilt`;
-    :attr:`p2p_data.tasks.base.Task.placed_tilt_deg`); None: the margin alone."""
 
     def __post_init__(self) -> None:
         check_shell(self.shell, self.shell_checkpoint)
@@ -194,8 +189,6 @@ class CandidateConfig:
                 "view_distance must be in [0.1, 2] m")
         require(self.placed_support is None or 0.0 <= self.placed_support <= 0.05,
                 "placed_support must be None or in [0, 0.05] m")
-        require(self.placed_tilt_deg is None or 0.0 <= self.placed_tilt_deg <= 60.0,
-                "placed_tilt_deg must be None or in [0, 60] degrees")
         require(0.0 <= self.press <= 0.1, f"press must be in [0, 0.1] m, got {self.press}")
 
     @classmethod
@@ -221,7 +214,6 @@ class CandidateConfig:
                            distinct_places=spec.distinct_places,
                            shell_on_support=spec.shell_on_support,
                            placed_support=spec.placed_support,
-                           placed_tilt_deg=spec.placed_tilt_deg,
                            seat_search=SeatSearchConfig() if spec.seat_capture_scale else None),
                        **changes)
 
@@ -282,9 +274,6 @@ class Candidates:
     support_z: float | None = None
     """World height (m) of the surface the object lay on when seen
     (:attr:`p2p_data.tasks.agent_input.AgentInput.support_z`)."""
-    placed_tilt_deg: float | None = None
-    """The least tipping angle (degrees) of a standing placement
-    (:attr:`CandidateConfig.placed_tilt_deg`, :meth:`placed_tilt`); None: not asked."""
 
     def seat_scene(self, centre: np.ndarray) -> TSDFScene | None:
         """The finer captures' surface within :attr:`SeatSearchConfig.crop` m of ``centre``
@@ -325,12 +314,6 @@ class Candidates:
         and placed at ``T_place`` (4, 4, world); negative where it tips over
         (:func:`p2p_models.pick2place.standing.placement_margin`)."""
         return placement_margin(self.hull, T_pick[:3, :3], T_place[:3, :3])
-
-    def placed_tilt(self, T_pick: np.ndarray, T_place: np.ndarray) -> float:
-        """Degrees the modelled object, picked at ``T_pick`` and placed at ``T_place`` (4,
-        4, world), may be tipped before it falls
-        (:func:`p2p_models.pick2place.standing.placement_tilt`)."""
-        return placement_tilt(self.hull, T_pick[:3, :3], T_place[:3, :3])
 
     def view_depth(self, T_world_V: np.ndarray) -> np.ndarray:
         """(H, W) float32 depth (m) of a placement view at ``T_world_V``, 0 = nothing (and
@@ -426,7 +409,7 @@ def make_candidates(inp: AgentInput, cfg: CandidateConfig, rng: np.random.Genera
                       cfg.places_on_floor, cfg.distinct_places,
                       side_margin(inp.task, cfg.shell), cfg.placed_support,
                       inp.seat_captures if cfg.seat_search else None, cfg.seat_search,
-                      inp.support_z, cfg.placed_tilt_deg)
+                      inp.support_z)
 
 
 def within(cap: CaptureSet, centre: np.ndarray, radius: float) -> CaptureSet:

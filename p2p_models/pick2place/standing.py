@@ -15,12 +15,7 @@ chosen (:attr:`p2p_models.pick2place.candidates.CandidateConfig.placed_support`)
 test scenes offered no placement that passed ground truth (30 of those 45 succeeded with
 it, 27 without). A grasp that stands along some direction may still tip along the one a
 decision takes: :func:`placement_margin` checks the chosen (pick, place) itself
-(:func:`p2p_bench.methods.rollout.settles`), and where the task asks for it
-(:attr:`p2p_data.tasks.base.Task.placed_tilt_deg`) also how far it may be tipped before it
-falls (:func:`placement_tilt`): on the shelf's held-out training scenes of round 10
-(``--split train --seed 1010``, the table row's checkpoint) 7 of the 8 chosen placements
-that ended ``unstable`` (6 of them tipped over, 30-87 degrees) needed under 15 degrees on
-the learned shell's model, against 4 of the 18 that succeeded.
+(:func:`p2p_bench.methods.rollout.settles`).
 """
 
 from __future__ import annotations
@@ -60,21 +55,6 @@ def placement_margin(hull: np.ndarray, R_pick: np.ndarray, R_place: np.ndarray) 
     stands once a gripper at rotation ``R_pick`` (3, 3, world) has carried it to rotation
     ``R_place``: the object turns by ``R_place R_pick^T``; negative where it tips over."""
     return support_margin(hull @ (R_place @ R_pick.T).T, BASE_TOL)
-
-
-def placement_tilt(hull: np.ndarray, R_pick: np.ndarray, R_place: np.ndarray) -> float:
-    """Degrees the centred ``hull`` (M, 3, world axes at the pick), carried from rotation
-    ``R_pick`` to ``R_place`` (3, 3, world), must be tipped about the nearest edge of its
-    base before its centre of mass passes over it: ``atan(margin / height)``, the
-    :func:`placement_margin` over the centre of mass's height above the lowest point;
-    negative where it tips over. A tall object set on a small base needs little: released
-    a centimetre over the board it rocks over (module docstring)."""
-    placed = hull @ (R_place @ R_pick.T).T
-    margin = support_margin(placed, BASE_TOL)
-    if not np.isfinite(margin):
-        return -90.0
-    height = max(-float(placed[:, 2].min()), 1e-6)
-    return float(np.degrees(np.arctan2(margin, height)))
 
 
 def stands(hull: np.ndarray, directions: np.ndarray, min_support: float

@@ -520,7 +520,7 @@ def test_the_fallback_stands_and_tipping_placements_are_not_seated(monkeypatch):
     seated = []
     monkeypatch.setattr(ro, "seat", lambda p, *a: seated.append(p) or p)
     margins = {0: -1.0, 1: -1.0, 2: 0.02, 3: -1.0, 4: 0.03}
-    c = SimpleNamespace(press=0.0, placed_support=0.005, placed_tilt_deg=None,
+    c = SimpleNamespace(press=0.0, placed_support=0.005,
                         placed_margin=lambda T_pick, T_place: margins[T_pick])
     order = [SimpleNamespace(T_pick=i, T_place=None, i=i) for i in range(5)]
     got, settled = _first_seated(order, c, lambda p: True, lambda p: False)

@@ -117,42 +117,7 @@ def test_the_decision_prefers_only_placements_that_stand(monkeypatch, margin, su
 
     import p2p_bench.methods.rollout as ro
     monkeypatch.setattr(ro, "side_clear", lambda p, c: True)
-    c = SimpleNamespace(placed_support=support, places_on_floor=False, placed_tilt_deg=None,
+    c = SimpleNamespace(placed_support=support, places_on_floor=False,
                         placed_margin=lambda T_pick, T_place: margin)
     p = SimpleNamespace(T_pick=np.eye(4), T_place=np.eye(4))
     assert ro.settles(c, None)(p) is kept
-
-
-@pytest.mark.parametrize("dims, tilt", [((0.1, 0.1, 0.1), 45.0), ((0.04, 0.04, 0.12), 18.4349),
-                                        ((0.2, 0.1, 0.006), 86.5664)])
-def test_the_tipping_angle_of_a_box_is_its_half_width_over_its_half_height(dims, tilt):
-    """A box standing upright tips over its nearest edge at atan(half width / half height):
-    a cube at 45 degrees, a 4 x 4 x 12 cm can at 18.4, a 6 mm plate lying flat at 86.6;
-    the same box turned 45 degrees onto an edge balances (no base: -90)."""
-    from p2p_models.pick2place.standing import placement_tilt
-    hull = centred_hull(trimesh.creation.box(dims).vertices + np.array([0.3, -0.1, 0.5]))
-    assert placement_tilt(hull, np.eye(3), np.eye(3)) == pytest.approx(tilt, abs=1e-3)
-    on_edge = _turn_about(np.array([1.0, 0.0, 0.0]), 45.0)
-    assert placement_tilt(hull, np.eye(3), on_edge) == -90.0
-
-
-@pytest.mark.parametrize("tilt, wanted, kept", [(18.4, 15.0, True), (12.0, 15.0, False),
-                                                (5.0, None, True)])
-def test_a_placement_that_tips_within_the_tasks_angle_does_not_stand(tilt, wanted, kept):
-    """With the candidates' ``placed_tilt_deg``, a placement standing inside its base but
-    tipping over within that angle does not count as standing; without one, the margin
-    alone decides."""
-    from types import SimpleNamespace
-
-    from p2p_bench.methods.rollout import stands_placed
-    c = SimpleNamespace(placed_support=0.005, placed_tilt_deg=wanted,
-                        placed_margin=lambda T_pick, T_place: 0.02,
-                        placed_tilt=lambda T_pick, T_place: tilt)
-    assert stands_placed(SimpleNamespace(T_pick=np.eye(4), T_place=np.eye(4)), c) is kept
-
-
-def test_the_shelf_asks_placements_to_stand_15_degrees():
-    from p2p_models.pick2place.candidates import CandidateConfig
-    assert CandidateConfig.for_task("shelf").placed_tilt_deg == 15.0
-    assert CandidateConfig.for_task("block-insertion").placed_tilt_deg is None
-
