@@ -187,6 +187,12 @@ def _add_trials(sub: argparse._SubParsersAction) -> None:
                          "candidates are built on; default: the true shell")
     tr.add_argument("--max-steps", type=int, default=None,
                     help="at most this many optimiser steps per round's training")
+    tr.add_argument("--from", dest="prior", default="", metavar="DIR",
+                    help="go on from another trials run's rounds: its stores come first, "
+                         "read only, and this run's rounds are numbered after them")
+    tr.add_argument("--policy", default="", metavar="PT",
+                    help="with --from: the first new round's policy (a Pick2Place checkpoint "
+                         "or ensemble); default: DIR's last round's checkpoint")
     tr.add_argument("--out", type=Path, required=True, help="the rounds' folder")
     tr.add_argument("--no-progress", action="store_true")
     tr.set_defaults(func=_trials)
@@ -197,7 +203,7 @@ def _trials(args: argparse.Namespace) -> None:
     cfg = TrialsConfig(task=args.task, rounds=args.rounds, scenes=args.scenes,
                        attempts=args.attempts, epsilon=args.epsilon, seed=args.seed,
                        shell_checkpoint=args.shell_checkpoint, workers=args.workers,
-                       plateau=plateau)
+                       plateau=plateau, prior=args.prior, policy=args.policy)
     for row in run_trials(cfg, args.out, progress=not args.no_progress):
         print(f"round {row['round']}: {row['successes']}/{row['attempts']} successes "
               f"({100 * row['positive_rate']:.1f}%, strict {row['strict_successes']}), "

@@ -19,6 +19,12 @@ As the paper, without demonstrations: a round
    labelling and held-out plateau: :func:`p2p_bench.methods.pick2place.train_pick2place`),
    the next round's policy.
 
+A run may go on from another's rounds (``prior``: its folder): their stores are this run's
+first rounds, read only, and its own rounds are numbered after them (new scenes: the round
+number sets their seed), the first one's policy ``policy`` (any Pick2Place checkpoint or
+ensemble, e.g. one trained on the prior stores on this run's learned shell) or else the
+prior run's last checkpoint. Training relabels every store on this run's shell.
+
 ``rounds.csv`` in the output folder has one row per round: attempts, successes (the paper's
 criterion) and strict successes, the positive rate, the model's own (greedy) attempts and
 their successes, ``first_choice`` (scenes whose first greedy attempt succeeded: the model's
@@ -49,7 +55,7 @@ from p2p_data.sim.attempt import Attempt, Outcome
 from p2p_data.store.episodes import committed_episodes, open_store, read_arrays
 from p2p_data.tasks import Scene, get_task, run_attempt
 from p2p_data.tasks.agent_input import from_scene
-from p2p_models.checkpoints import file_sha256, load_affordance
+from p2p_models.checkpoints import file_sha256, load_placer
 from p2p_models.object.shell_net import LearnedShell
 from p2p_models.object.tsdf import ObjectTooLarge
 from p2p_models.pick2place.affordance import view_normals
@@ -159,7 +165,7 @@ class PolicyAttempts:
 
 @functools.lru_cache(maxsize=2)
 def _loaded(checkpoint: str, shell_checkpoint: str):
-    model = load_affordance(Path(checkpoint))[0] if checkpoint else None
+    model = load_placer(Path(checkpoint))[0] if checkpoint else None  # or an ensemble
     shell = LearnedShell.from_checkpoint(Path(shell_checkpoint)) if shell_checkpoint else None
     return model, shell
 
@@ -238,6 +244,10 @@ class TrialsConfig:
     workers: int = 1
     plateau: PlateauConfig = field(default_factory=PlateauConfig)
     """When each round's training stops (its held-out plateau, at most ``max_steps``)."""
+    prior: str = ""
+    """Another trials run's folder whose rounds come first (module docstring); empty: none."""
+    policy: str = ""
+    """The first round's policy checkpoint where there is a prior run; empty: its last."""
 
     def __post_init__(self) -> None:
         require(not get_task(self.task).learns_from_demos, f"{self.task} learns from "
@@ -250,13 +260,22 @@ class TrialsConfig:
         require(not self.shell_checkpoint or Path(self.shell_checkpoint).is_file(),
                 f"--shell-checkpoint {self.shell_checkpoint}: no such file (p2p-bench "
                 f"train-shell makes one)")
+        require(not self.prior or (Path(self.prior) / "trials.json").is_file(),
+                f"--from {self.prior}: not a trials run's folder (no trials.json)")
+        require(not self.policy or bool(self.prior), "--policy chooses the first round "
+                "after a prior run's: give --from DIR too")
+        require(not self.policy or Path(self.policy).is_file(),
+                f"--policy {self.policy}: no such checkpoint (p2p-bench train makes one)")
 
 
 def _data_settings(cfg: dict[str, Any]) -> dict[str, Any]:
     """A saved trials config less what does not change its rounds: the collection's
     processes, how many rounds (a rerun with more extends the run) and where the learned
     shell's UNet lies (its SHA-256 counts, :func:`_saved`)."""
-    out = {k: v for k, v in cfg.items() if k not in ("workers", "rounds", "shell_checkpoint")}
+    out = {k: v for k, v in cfg.items() if k not in ("workers", "rounds", "shell_checkpoint",
+                                                      "policy")}
+    for k in ("prior", "policy_sha256"):  # saved before runs could go on from another's
+        out.setdefault(k, "")
     if "shell_sha256" not in out:  # saved before the digest was
         path = cfg.get("shell_checkpoint", "")
         out["shell_sha256"] = file_sha256(path) if path and Path(path).is_file() else path
@@ -266,7 +285,23 @@ def _data_settings(cfg: dict[str, Any]) -> dict[str, Any]:
 def _saved(cfg: TrialsConfig) -> dict[str, Any]:
     """What ``trials.json`` holds: the config and its UNet's SHA-256 (empty: true shell)."""
     sha = file_sha256(cfg.shell_checkpoint) if cfg.shell_checkpoint else ""
-    return {**to_dict(cfg), "shell_sha256": sha}
+    policy = file_sha256(cfg.policy) if cfg.policy else ""
+    return {**to_dict(cfg), "shell_sha256": sha, "policy_sha256": policy}
+
+
+def prior_rounds(cfg: TrialsConfig) -> tuple[list[Path], str]:
+    """The prior run's stores (this run's first rounds) and the first new round's policy
+    (``cfg.policy``, else the prior run's last checkpoint); none and "" without a prior."""
+    if not cfg.prior:
+        return [], ""
+    prior = Path(cfg.prior)
+    n = json.loads((prior / "trials.json").read_text())["rounds"]
+    stores = [s for s in round_stores(prior, n) if s.is_dir()]
+    if len(stores) < n:
+        raise UserError(f"--from {prior}: {n - len(stores)} of its {n} rounds' stores are "
+                        f"missing; finish that run first")
+    last = round_dir(prior, n - 1) / "pick2place.pt"
+    return stores, cfg.policy or (str(last) if last.is_file() else "")
 
 
 def round_dir(out: Path, r: int) -> Path:
@@ -362,9 +397,12 @@ def run_trials(cfg: TrialsConfig, out: Path, progress: bool = True) -> list[dict
         raise UserError(f"{out} holds {before['rounds']} rounds; --rounds "
                         f"{cfg.rounds} would drop some: pass --rounds {before['rounds']} "
                         f"or more")
+    stores, ckpt = prior_rounds(cfg)
+    rows, total, first = [], 0, len(stores)  # total: this run's rounds' successes
+    require(first + cfg.rounds < 100, f"rounds are numbered below 100; {first} prior and "
+            f"{cfg.rounds} new rounds pass that")
     saved.write_text(json.dumps(now, indent=2, sort_keys=True) + "\n")
-    rows, stores, ckpt, total = [], [], "", 0
-    for r in range(cfg.rounds):
+    for r in range(first, first + cfg.rounds):
         policy = PolicyAttempts(cfg.task, ckpt, cfg.shell_checkpoint,
                                 1.0 if not ckpt else cfg.epsilon)
         stores.append(_collect(cfg, r, policy, out, progress))

@@ -417,6 +417,71 @@ def test_a_trials_run_refuses_to_drop_rounds_or_mix_configs(tmp_path):
     assert not list(out.glob("round-*"))  # refused before any work
 
 
+def _fake_prior(folder: Path, rounds: int) -> None:
+    """A prior run's folder: its trials.json, each round's store (empty) and checkpoint."""
+    folder.mkdir()
+    (folder / "trials.json").write_text(json.dumps(_saved(TrialsConfig(rounds=rounds))))
+    for r in range(rounds):
+        (folder / f"round-{r}" / "store").mkdir(parents=True)
+        (folder / f"round-{r}" / "pick2place.pt").write_bytes(b"ckpt")
+
+
+def test_a_run_from_a_prior_one_numbers_its_rounds_after_it_and_trains_on_all(
+        tmp_path, monkeypatch):
+    import p2p_bench.methods.trials as trials
+
+    prior, policy = tmp_path / "prior", tmp_path / "ens.pt"
+    _fake_prior(prior, 2)
+    policy.write_bytes(b"ensemble")
+    collected, trained = [], []
+
+    def collect(cfg, r, pol, out, progress):
+        collected.append((r, pol.checkpoint, pol.epsilon))
+        return out / f"round-{r}" / "store"
+
+    def train(cfg, r, stores, out, progress):
+        trained.append((r, [s.relative_to(tmp_path).as_posix() for s in stores]))
+        (tmp_path / f"ckpt-{r}.pt").write_bytes(b"round's model")
+        return str(tmp_path / f"ckpt-{r}.pt"), ""
+
+    counts = dict.fromkeys(("scenes", "attempts", "successes", "strict_successes",
+                            "solved_scenes", "greedy_attempts", "greedy_successes",
+                            "first_choice", "greedy_scenes"), 1)
+    monkeypatch.setattr(trials, "_collect", collect)
+    monkeypatch.setattr(trials, "_train", train)
+    monkeypatch.setattr(trials, "store_counts", lambda path: counts)
+    cfg = TrialsConfig(rounds=2, prior=str(prior), policy=str(policy))
+    rows = run_trials(cfg, tmp_path / "next", progress=False)
+    assert [r["round"] for r in rows] == [2, 3]  # numbered after the prior's: new seeds
+    assert collected == [(2, str(policy), 0.3), (3, str(tmp_path / "ckpt-2.pt"), 0.3)]
+    assert trained == [(2, ["prior/round-0/store", "prior/round-1/store",
+                            "next/round-2/store"]),
+                       (3, ["prior/round-0/store", "prior/round-1/store",
+                            "next/round-2/store", "next/round-3/store"])]
+    assert [r["total_successes"] for r in rows] == [1, 2]  # this run's rounds
+    collected.clear()
+    run_trials(replace(cfg, policy=""), tmp_path / "other", progress=False)
+    assert collected[0][1] == str(prior / "round-1" / "pick2place.pt")  # the prior's last
+    with pytest.raises(UserError, match="another trials config"):  # another first policy
+        policy.write_bytes(b"another ensemble")
+        run_trials(cfg, tmp_path / "next", progress=False)
+
+
+def test_a_run_from_a_prior_one_refuses_what_it_cannot_go_on_from(tmp_path):
+    with pytest.raises(UserError, match="not a trials run's folder"):
+        TrialsConfig(prior=str(tmp_path))
+    with pytest.raises(UserError, match="give --from DIR too"):
+        TrialsConfig(policy=str(tmp_path / "x.pt"))
+    prior = tmp_path / "prior"
+    _fake_prior(prior, 3)
+    with pytest.raises(UserError, match=r"--policy .*: no such checkpoint"):
+        TrialsConfig(prior=str(prior), policy=str(tmp_path / "x.pt"))
+    (prior / "round-1" / "store").rmdir()
+    with pytest.raises(UserError, match="1 of its 3 rounds' stores are missing"):
+        run_trials(TrialsConfig(prior=str(prior)), tmp_path / "next", progress=False)
+    assert not (tmp_path / "next" / "trials.json").exists()  # refused before any work
+
+
 @pytest.mark.slow  # 56 s: two rounds, resumed, extended to a third
 def test_two_rounds_collect_then_train_on_every_store(tmp_path, capsys):
     cfg = TrialsConfig(rounds=2, scenes=1, attempts=2, plateau=PlateauConfig(max_steps=2))
