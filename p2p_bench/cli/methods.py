@@ -65,6 +65,10 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
                     help="pick2place: build the training candidates on this UNet's learned "
                          "shell (p2p-bench train-shell makes one), the one it will decide on; "
                          "default: the true shell")
+    tr.add_argument("--label-cache", default="", metavar="DIR",
+                    help="pick2place: keep each store's labelled samples in DIR and read them "
+                         "from there when made with the same settings (a trials run's "
+                         "OUT/labels serves); default: label afresh")
     tr.add_argument("--online", type=int, default=0, metavar="N",
                     help="episodes of online trial and error after the stored data")
     tr.add_argument("--setting", default=d.online_setting,
@@ -127,7 +131,7 @@ def _train(args: argparse.Namespace) -> None:
                        tensorboard=args.tensorboard, refit=not args.no_refit,
                        init=args.init, refit_of=args.refit_of,
                        shell_checkpoint=args.shell_checkpoint,
-                       attempt_map=args.attempt_map)
+                       attempt_map=args.attempt_map, label_cache=args.label_cache)
     metrics = method.train(req, args.out, progress=not args.no_progress)
     if metrics.get("is_main", True):
         print(method.describe(metrics, args.out))

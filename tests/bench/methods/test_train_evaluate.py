@@ -254,6 +254,25 @@ def test_train_from_stored_shelf_attempts(tmp_path, capsys):
     assert meta["metrics"]["episodes"] == 1 and meta["training"]["n_demos"] == 1
 
 
+def test_a_label_cache_serves_a_second_training_without_labelling(tmp_path, monkeypatch):
+    import p2p_bench.methods.pick2place as p2p
+
+    store, cache = tmp_path / "shelf", tmp_path / "labels"
+    assert gen_main(["--task", "shelf", "--n", "1", "--attempts", "3", "--out", str(store),
+                     "--workers", "1", "--no-progress"]) == 0
+    argv = ["train", "--task", "shelf", "--data", str(store), "--steps", "1", "--batch", "1",
+            "--label-cache", str(cache), "--no-progress"]
+    assert bench_main([*argv, "--out", str(tmp_path / "a.pt")]) == 0
+    assert len(list(cache.glob("*.pt"))) == 1  # the store's labels, kept
+
+    def relabel(*args, **kwargs):
+        raise AssertionError("labelled again")
+    monkeypatch.setattr(p2p, "collect_stored", relabel)
+    assert bench_main([*argv, "--seed", "1", "--out", str(tmp_path / "b.pt")]) == 0
+    a, b = (load_affordance(tmp_path / f"{n}.pt")[1]["metrics"] for n in "ab")
+    assert a["samples"] == b["samples"] >= 1
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("setting,least", [("id", 95), ("ood", 90)])
 def test_oracle_choice_reaches_its_stated_rate(setting, least, tmp_path):
