@@ -33,6 +33,7 @@ from p2p_models.checkpoint_file import (
     save_model,
 )
 from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
+from p2p_models.pick2place.candidates import CandidateConfig
 from p2p_models.pick2place.ensemble import EnsembleModel
 
 __all__ = ["DatasetIdentity", "load_affordance", "load_gt_state", "load_placer",
@@ -100,7 +101,7 @@ def save_ensemble(path: Path, members: list[Path]) -> None:
             raise UserError(f"{p}: another model config than {members[0]}; an ensemble's "
                             f"members share one")
         bad = [k for k in ENSEMBLE_SHARED
-               if ckpt["training"].get(k) != first["training"].get(k)]
+               if _shared(k, ckpt["training"]) != _shared(k, first["training"])]
         if bad or ckpt["datasets"] != first["datasets"]:
             raise UserError(f"{p} was trained on other {', '.join(bad) or 'stores'} than "
                             f"{members[0]}; an ensemble's members come from one cell")
@@ -113,6 +114,16 @@ def save_ensemble(path: Path, members: list[Path]) -> None:
                 "seeds": first["seeds"], "datasets": [to_dict(d) for d in first["datasets"]],
                 "training": {**first["training"], "ensemble": [str(p) for p in members]},
                 "metrics": {}, "package_version": package_version()}, path)
+
+
+def _shared(key: str, training: dict[str, Any]) -> Any:
+    """A ``training`` entry of :data:`ENSEMBLE_SHARED` as it decides: the candidates as
+    the config they build (a field added since, absent from an older record, takes its
+    default, which is what that checkpoint was trained with)."""
+    value = training.get(key)
+    if key == "candidates" and isinstance(value, dict):
+        return from_dict(CandidateConfig, value, "training.candidates")
+    return value
 
 
 def load_placer(path: Path) -> tuple[AffordanceModel | EnsembleModel, dict[str, Any]]:

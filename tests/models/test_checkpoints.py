@@ -3,6 +3,7 @@
 import pytest
 import torch
 
+from p2p_data.config import to_dict
 from p2p_data.errors import UserError
 from p2p_data.store.episodes import open_store
 from p2p_models.checkpoints import (
@@ -14,6 +15,7 @@ from p2p_models.checkpoints import (
     save_ensemble,
 )
 from p2p_models.pick2place.affordance import AffordanceConfig, AffordanceModel
+from p2p_models.pick2place.candidates import CandidateConfig
 from p2p_models.pick2place.ensemble import EnsembleModel
 
 
@@ -50,7 +52,8 @@ def _member(path, ident, seed, training):
 
 def test_an_ensemble_checkpoint_scores_as_its_members_mean(block_store, tmp_path):
     ident = DatasetIdentity.of(block_store)
-    cell = {"episodes": 10, "candidates": {"n": 1}, "shell_sha256": None}
+    cell = {"episodes": 10, "candidates": to_dict(CandidateConfig.for_task("shelf")),
+            "shell_sha256": None}
     a = _member(tmp_path / "a.pt", ident, 0, cell)
     b = _member(tmp_path / "b.pt", ident, 1, cell)
     save_ensemble(tmp_path / "e.pt", [tmp_path / "a.pt", tmp_path / "b.pt"])
@@ -77,6 +80,22 @@ def test_an_ensemble_of_two_cells_is_refused(block_store, tmp_path):
         save_ensemble(tmp_path / "e.pt", [tmp_path / "a.pt"])
     with pytest.raises(UserError, match="no affordance checkpoint"):
         load_placer(tmp_path / "none.pt")
+
+
+def test_members_whose_candidates_differ_only_by_a_later_default_make_one_cell(
+        block_store, tmp_path):
+    """A checkpoint recorded before a candidates field existed was built with its default
+    (the seed-0 shelf retrain has no ``seat_search``; seed 2, trained later, has None)."""
+    ident = DatasetIdentity.of(block_store)
+    now = to_dict(CandidateConfig.for_task("shelf"))
+    older = {k: v for k, v in now.items() if k != "seat_search"}
+    _member(tmp_path / "a.pt", ident, 0, {"episodes": 10, "candidates": older})
+    _member(tmp_path / "b.pt", ident, 1, {"episodes": 10, "candidates": now})
+    save_ensemble(tmp_path / "e.pt", [tmp_path / "a.pt", tmp_path / "b.pt"])
+    other = {**now, "press": now["press"] + 0.004}
+    _member(tmp_path / "c.pt", ident, 2, {"episodes": 10, "candidates": other})
+    with pytest.raises(UserError, match="trained on other candidates"):
+        save_ensemble(tmp_path / "e.pt", [tmp_path / "a.pt", tmp_path / "c.pt"])
 
 
 def test_load_placer_refuses_other_kinds_naming_both_it_reads(tmp_path):
