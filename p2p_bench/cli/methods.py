@@ -22,6 +22,17 @@ def _defaults(key: str) -> str:
                      if key in get_method(name).defaults())
 
 
+def _add_online(tr: argparse.ArgumentParser, d: TrainRequest) -> None:
+    """``train``'s online trial-and-error options (Pick2Place)."""
+    tr.add_argument("--online", type=int, default=0, metavar="N",
+                    help="episodes of online trial and error after the stored data")
+    tr.add_argument("--setting", default=d.online_setting,
+                    help="task setting of the online episodes (shelf: full|limited)")
+    tr.add_argument("--epsilon", type=float, default=d.epsilon, help="exploration rate online")
+    tr.add_argument("--updates", type=int, default=d.updates_per_episode,
+                    help="optimiser steps after each online episode")
+
+
 def _add_train(sub: argparse._SubParsersAction) -> None:
     d, o = TrainRequest(task=TASK_NAMES[0], data=()), AffordanceTrainConfig()
     tr = sub.add_parser("train", help="train a method (Pick2Place, GT-State MLP, "
@@ -69,13 +80,7 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
                     help="pick2place: keep each store's labelled samples in DIR and read them "
                          "from there when made with the same settings (a trials run's "
                          "OUT/labels serves); default: label afresh")
-    tr.add_argument("--online", type=int, default=0, metavar="N",
-                    help="episodes of online trial and error after the stored data")
-    tr.add_argument("--setting", default=d.online_setting,
-                    help="task setting of the online episodes (shelf: full|limited)")
-    tr.add_argument("--epsilon", type=float, default=d.epsilon, help="exploration rate online")
-    tr.add_argument("--updates", type=int, default=d.updates_per_episode,
-                    help="optimiser steps after each online episode")
+    _add_online(tr, d)
     tr.add_argument("--out", type=Path, required=True, help="checkpoint file to write")
     tr.add_argument("--tensorboard", default="", metavar="DIR",
                     help="also write the loss curve as TensorBoard scalars under DIR/<checkpoint "
